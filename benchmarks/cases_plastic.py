@@ -146,14 +146,18 @@ def _hill(size):
     import fem
 
     res = fem.solve(simf.scene.with_(fem=dict(mesh_size=d, order=2, increments=8)))
-    r_fem = np.linalg.norm(res.nodes, axis=1)
-    c_fem = _front(r_fem, res.ep > 1e-6, a, b)
+    # the FEM front from its quadrature points: the L2-projected nodal ep is smeared outwards by
+    # about half an element (measured at d = 0.025: nodal 0.675 -> 0.6625 as h halves, while the
+    # quadrature-point front stays at 0.650)
+    X = res.basis.mapping.F(res.basis.quadrature[0])
+    c_fem = _front(np.hypot(X[0], X[1]).ravel(), res.ep_qp.ravel() > 1e-6, a, b)
+    c_fem_nodal = _front(np.linalg.norm(res.nodes, axis=1), res.ep > 1e-6, a, b)
     from scipy.optimize import brentq
 
     c_hill = brentq(lambda c: 1 - c * c / b / b + 2 * math.log(c / a) - f_front * 2 * math.log(b / a), a, b)
     metrics = dict(elastic_bore_err=abs(ur_e / ur_lame - 1), settles_below=float(below),
                    collapses_above=float(not above), p_lim=plim, dem_elements=float(sim.n),
-                   front_dem=c_dem, front_fem=c_fem, front_hill_nu_half=c_hill,
+                   front_dem=c_dem, front_fem=c_fem, front_fem_nodal=c_fem_nodal, front_hill_nu_half=c_hill,
                    front_err_in_elements=abs(c_dem - c_fem) / d)
     return dict(metrics=metrics, arrays={},
                 params=dict(a=a, b=b, E=mat.E, nu=mat.nu, yield_stress=mat.yield_stress, spacing=d,
@@ -161,11 +165,10 @@ def _hill(size):
                 notes=["perfectly plastic thick cylinder, plane strain: the DEM settles at 0.97 p_lim and "
                        "collapses at 1.03 p_lim, i.e. its limit pressure is within 3 % of Hill's "
                        "(2/sqrt3) sigma_y ln(b/a); the elastic bore displacement is checked against Lame",
-                       "plastic front at 0.8 p_lim: the radius where half the elements (FEM: nodes) of a radial "
-                       "bin have ep > 1e-6, DEM vs FEM of the same cylinder; Hill's radius (exact for nu = 1/2) "
-                       "is reported beside it; measured (quick, d = 0.025): DEM 0.6375, FEM 0.675, Hill 0.654: "
-                       "1.5 d inside the FEM's front (0.66 d from Hill's), so the issue's 'within one element' "
-                       "is not met yet and the metric is reported, not gated"])
+                       "plastic front at 0.8 p_lim: the radius where half the elements (FEM: quadrature points) "
+                       "of a radial bin (width d/2) have ep > 1e-6, DEM vs the FEM of the same cylinder (nu = 0.3, "
+                       "h = d); Hill's radius (exact for nu = 1/2) is reported beside it. The FEM's nodal ep (L2 "
+                       "projection) puts the front half an element further out (front_fem_nodal)"])
 
 
 def _front(r, plastic, a, b, nbins=40):
@@ -253,7 +256,8 @@ def register(CASES, Case):
     CASES["nl1"] = Case("nl1", "NAFEMS NL1 strain path through a periodic cell, H = 0 and 62.5 GPa", _nl1,
                         {"max_rel_err": ("<=", 0.02)}, dict(tiny=2, quick=4, full=15))
     CASES["hill-cylinder"] = Case(
-        "hill-cylinder", "perfectly plastic thick cylinder: Lame elastic slope and Hill's limit pressure "
-        "bracketed within 3 %", _hill,
-        {"elastic_bore_err": ("<=", 0.02), "settles_below": ("==", 1.0), "collapses_above": ("==", 1.0)},
+        "hill-cylinder", "perfectly plastic thick cylinder: Lame elastic slope, Hill's limit pressure "
+        "bracketed within 3 %, plastic front within one element of the FEM's", _hill,
+        {"elastic_bore_err": ("<=", 0.02), "settles_below": ("==", 1.0), "collapses_above": ("==", 1.0),
+         "front_err_in_elements": ("<=", 1.0)},
         dict(tiny=10, quick=40, full=300))

@@ -21,6 +21,7 @@ def gather(i, adj_ptr, adj_b, adj_f, bf, Vinv, plastic, pl):
     sxx = 0.0
     syy = 0.0
     sxy = 0.0
+    Mii = Mi[i] if plastic else 1.0
     for k in range(adj_ptr[i], adj_ptr[i + 1]):
         b = adj_b[k]
         sg = adj_f[k, 0]
@@ -33,12 +34,12 @@ def gather(i, adj_ptr, adj_b, adj_f, bf, Vinv, plastic, pl):
             # int64 on both branches (a prange index may be unsigned: mixing it with int32
             # would unify to float)
             j = np.int64(adj_nb[k])
-            ii = np.int64(i)
-            a = ii if sg > 0.0 else j
-            c = j if sg > 0.0 else ii
-            kk = a if Mi[a] <= Mi[c] else c
-            Mk = Mi[kk]
+            Mk = min(Mii, Mi[j])
             if Mk < 1.0:
+                ii = np.int64(i)
+                a = ii if sg > 0.0 else j
+                c = j if sg > 0.0 else ii
+                kk = a if Mi[a] <= Mi[c] else c
                 mst = (1.0 - Mk) * mt[kk] * bcon[b, 5]
                 bfx = Mk * bfx + mst * ex
                 bfy = Mk * bfy + mst * ey

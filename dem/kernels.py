@@ -30,7 +30,7 @@ import numpy as np
 
 from .gather import gather
 from .jit import njit, prange
-from .plastic import trial
+from .plastic import trial, trial_stress
 
 # status codes returned by run_steps
 OK, NONFINITE, RUNAWAY = 0, 1, 2
@@ -410,6 +410,29 @@ def run_steps(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
     return OK, 0, nsteps
 
 
+@njit(inline="always")
+def _scatter_stress(b, bi, bj, bcon, bf, acc):
+    """Add bond b's share of the average stress (5), (q / V) n (x) f (xy symmetrised, before the
+    1/V), to both of its elements: the normal and the force both flip sign at j."""
+    i = bi[b]
+    j = bj[b]
+    ex = bf[b, 0]
+    ey = bf[b, 1]
+    fx = bf[b, 2]
+    fy = bf[b, 3]
+    pxx = ex * fx
+    pyy = ey * fy
+    pxy = 0.5 * (ex * fy + ey * fx)
+    qi = bcon[b, 3]
+    qj = bcon[b, 4]
+    acc[i, 0] += qi * pxx
+    acc[i, 1] += qi * pyy
+    acc[i, 2] += qi * pxy
+    acc[j, 0] += qj * pxx
+    acc[j, 1] += qj * pyy
+    acc[j, 2] += qj * pxy
+
+
 @njit(parallel=True)
 def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
                      adj_ptr, adj_b, adj_nb, adj_f, adj_o, bi, bj, sh, bcon, periodic,
@@ -420,19 +443,23 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                      kin, vel, s, f, m_prev, dm, bst, bf, out,
                      plastic, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, adj_wrev,
                      dm_ready):
-    """``run_steps`` on one thread with the volumetric pass replaced by a scatter.
+    """``run_steps`` on one thread with the volumetric pass and, in plastic scenes, the trial
+    pass's gather replaced by scatters.
 
-    As each element moves it adds its displacement increment to the next step's volumetric
+    The bond loop adds each bond's share of the trial average stress to both of its elements, so
+    the trial is a plain loop over elements. As each element moves it adds its displacement increment to the next step's volumetric
     term of its neighbours (``adj_wrev[k]``: weight of the reverse adjacency entry) and of itself;
     serial code may scatter, and the data are in cache. ``dm`` leaves holding the next step's
     term; ``dm_ready`` says it does on entry (otherwise the first step gathers, like
     ``volumetric``), so that results do not depend on how a run is cut into calls. The loops run
     inside a one-iteration ``prange`` so that numba compiles
     them as a parallel region (non-aliasing arrays): as plain serial code they are ~3x slower.
-    Same model as ``run_steps``; the volumetric sums are taken in another order (round-off)."""
+    Same model as ``run_steps``; the volumetric and trial-stress sums are taken in another order
+    (round-off)."""
     res = np.zeros(3, dtype=np.int64)
     n = Vinv.shape[0]
     nxt = np.zeros(n)
+    acc = np.zeros((n if plastic else 0, 3))
     for _c in prange(1):
         H = np.empty((2, 2))
         Hn = np.empty((2, 2))
@@ -465,13 +492,32 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                 for i in range(n):
                     nxt[i] = 0.0
             fsum = 0.0
-            for b in range(bi.shape[0]):
-                w, fs = _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work)
-                work += w
-                fsum += fs
+            # the bond loop; in plastic scenes it also scatters the trial average stress (5) (serial
+            # code may), so that the trial needs no second gather of the bond forces
             if plastic:
-                trial(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep,
-                      Mi, mt, sint_tr, szz_pl)
+                acc[:, :] = 0.0
+            if periodic or track_work:
+                for b in range(bi.shape[0]):
+                    w, fs = _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
+                                  track_work)
+                    work += w
+                    fsum += fs
+                    if plastic:
+                        _scatter_stress(b, bi, bj, bcon, bf, acc)
+            elif plastic:  # the common cases, compiled with the switches as constants
+                for b in range(bi.shape[0]):
+                    w, fs = _bond(b, kin, bi, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False)
+                    fsum += fs
+                    _scatter_stress(b, bi, bj, bcon, bf, acc)
+            else:
+                for b in range(bi.shape[0]):
+                    w, fs = _bond(b, kin, bi, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False)
+                    fsum += fs
+            if plastic:
+                for i in range(n):
+                    vi = Vinv[i]
+                    trial_stress(i, acc[i, 0] * vi, acc[i, 1] * vi, acc[i, 2] * vi, nuzz, s, mat_id, hcode,
+                                 hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl)
             bad = 0
             unbal = 0.0
             ekin = 0.0

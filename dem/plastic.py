@@ -55,38 +55,41 @@ def hardening_tables(materials):
 
 
 @njit(inline="always")
-def hardening_eval(code, p, ep):
-    """Yield stress and slope d sigma_y / d ep of a hardening curve at ``ep``."""
+def hardening_eval(code, P, row, ep):
+    """Yield stress and slope d sigma_y / d ep of the hardening curve ``P[row]`` at ``ep``
+    (indexed in place: a row view would cost a reference count per call)."""
     if code == HARDENING_LINEAR:
-        return p[0] + p[1] * ep, p[1]
+        return P[row, 0] + P[row, 1] * ep, P[row, 1]
     if code == HARDENING_POWER:
         e = max(ep, 1e-14)
-        return p[0] + p[1] * e ** p[2], p[1] * p[2] * e ** (p[2] - 1.0)
+        a, k, m = P[row, 0], P[row, 1], P[row, 2]
+        return a + k * e ** m, k * m * e ** (m - 1.0)
     if code == HARDENING_VOCE:
-        ex = math.exp(-p[2] * ep)
-        return p[0] + (p[1] - p[0]) * (1.0 - ex) + p[3] * ep, (p[1] - p[0]) * p[2] * ex + p[3]
-    # HARDENING_TABLE: p = [n, ep_0..ep_{n-1}, sy_0..sy_{n-1}], last slope extrapolated
-    n = int(p[0])
+        s0, sinf, beta, h = P[row, 0], P[row, 1], P[row, 2], P[row, 3]
+        ex = math.exp(-beta * ep)
+        return s0 + (sinf - s0) * (1.0 - ex) + h * ep, (sinf - s0) * beta * ex + h
+    # HARDENING_TABLE: P[row] = [n, ep_0..ep_{n-1}, sy_0..sy_{n-1}], last slope extrapolated
+    n = int(P[row, 0])
     k = 0
-    while k < n - 2 and ep > p[1 + k + 1]:
+    while k < n - 2 and ep > P[row, 1 + k + 1]:
         k += 1
-    e0 = p[1 + k]
-    e1 = p[1 + k + 1]
-    s0 = p[1 + n + k]
-    s1 = p[1 + n + k + 1]
+    e0 = P[row, 1 + k]
+    e1 = P[row, 1 + k + 1]
+    s0 = P[row, 1 + n + k]
+    s1 = P[row, 1 + n + k + 1]
     slope = (s1 - s0) / (e1 - e0)
     return s0 + slope * (ep - e0), slope
 
 
 @njit(inline="always")
-def return_map(code, p, ep, sint, G3):
+def return_map(code, P, row, ep, sint, G3):
     """(M, dep) of the radial return of a trial intensity ``sint`` at plastic strain ``ep``."""
-    sy, h = hardening_eval(code, p, ep)
+    sy, h = hardening_eval(code, P, row, ep)
     if sint <= sy:
         return 1.0, 0.0
     dep = (sint - sy) / (G3 + h)
     for _ in range(50):
-        sy, h = hardening_eval(code, p, ep + dep)
+        sy, h = hardening_eval(code, P, row, ep + dep)
         r = sint - G3 * dep - sy
         if abs(r) <= 1e-13 * sint:
             break
@@ -95,11 +98,11 @@ def return_map(code, p, ep, sint, G3):
 
 
 @njit(inline="always")
-def plane_stress_return(code, p, ep, pm, d, G, Ey):
+def plane_stress_return(code, P, row, ep, pm, d, G, Ey):
     """(alpha, beta, dep, sigma_eq') of the plane-stress return of in-plane mean ``pm`` and
     deviator norm ``d`` (``Ey = E / (3 (1 - nu))``). Safeguarded secant on the multiplier."""
     seq = math.sqrt(pm * pm + 3.0 * d * d)
-    sy, _ = hardening_eval(code, p, ep)
+    sy, _ = hardening_eval(code, P, row, ep)
     if seq <= sy:
         return 1.0, 1.0, 0.0, seq
     lo, hi = 0.0, 0.0
@@ -112,7 +115,7 @@ def plane_stress_return(code, p, ep, pm, d, G, Ey):
         a = 1.0 / (1.0 + Ey * hi)
         b = 1.0 / (1.0 + 2.0 * G * hi)
         s2 = math.sqrt(a * a * pm * pm + 3.0 * b * b * d * d)
-        ghi = s2 - hardening_eval(code, p, ep + 2.0 / 3.0 * hi * s2)[0]
+        ghi = s2 - hardening_eval(code, P, row, ep + 2.0 / 3.0 * hi * s2)[0]
         if ghi < 0.0:
             break
     x = hi
@@ -121,7 +124,7 @@ def plane_stress_return(code, p, ep, pm, d, G, Ey):
         a = 1.0 / (1.0 + Ey * x)
         b = 1.0 / (1.0 + 2.0 * G * x)
         s2 = math.sqrt(a * a * pm * pm + 3.0 * b * b * d * d)
-        g = s2 - hardening_eval(code, p, ep + 2.0 / 3.0 * x * s2)[0]
+        g = s2 - hardening_eval(code, P, row, ep + 2.0 / 3.0 * x * s2)[0]
         if abs(g) <= 1e-13 * seq or hi - lo <= 1e-15 * hi:
             break
         if g > 0.0:
@@ -136,41 +139,50 @@ def plane_stress_return(code, p, ep, pm, d, G, Ey):
     return a, b, 2.0 / 3.0 * x * s2, s2
 
 
-@njit(parallel=True)
-def trial(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt,
-          sint_tr, szz_pl):
-    """Trial average stress, M_i and dep per element; commits ep and the corrected sigma_zz.
+@njit(inline="always")
+def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl):
+    """Return map of element i from its trial average stress (sxx, syy, sxy): M_i and dep;
+    commits ep and the corrected sigma_zz.
 
     ``mt`` receives the return centre (plane strain: the trial mean stress), ``sint_tr`` the
     trial intensity (plane stress: the returned intensity / M, so that M sint_tr is the target
     either way)."""
+    c = hcode[mat_id[i]]
+    if pstress:
+        Mi[i] = 1.0
+        szz_pl[i] = 0.0
+        pm = 0.5 * (sxx + syy)
+        ah = 0.5 * (sxx - syy)
+        d = math.sqrt(ah * ah + sxy * sxy)
+        mt[i] = 2.0 * pm / 3.0
+        sint_tr[i] = math.sqrt(pm * pm + 3.0 * d * d)
+        if c >= 0 and d + abs(pm) > 0.0:
+            a, b, dep, s2 = plane_stress_return(c, hpar, mat_id[i], ep[i], pm, d, G3[i] / 3.0, Ey[i])
+            if b < 1.0:
+                ep[i] += dep
+                Mi[i] = b
+                mt[i] = pm * (a - b) / (1.0 - b)
+                sint_tr[i] = s2 / b
+        return
+    szz = s[i, 3] + nuzz[i] * ((sxx - s[i, 0]) + (syy - s[i, 1]))
+    m = (sxx + syy + szz) / 3.0
+    si = math.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy * sxy)
+    M = 1.0
+    if c >= 0 and si > 0.0:
+        M, dep = return_map(c, hpar, mat_id[i], ep[i], si, G3[i])
+        ep[i] += dep
+    Mi[i] = M
+    mt[i] = m
+    sint_tr[i] = si
+    szz_pl[i] = (szz - m) * M + m
+
+
+@njit(parallel=True)
+def trial(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt,
+          sint_tr, szz_pl):
+    """The trial pass: the trial average stress of every element, gathered from the trial bond
+    forces, and its return map (:func:`trial_stress`)."""
     for i in prange(Vinv.shape[0]):
         _, _, _, sxx, syy, sxy = gather(i, adj_ptr, adj_b, adj_f, bf, Vinv, False, (adj_b, Mi, mt, bf, bf))
-        c = hcode[mat_id[i]]
-        if pstress:
-            Mi[i] = 1.0
-            szz_pl[i] = 0.0
-            pm = 0.5 * (sxx + syy)
-            ah = 0.5 * (sxx - syy)
-            d = math.sqrt(ah * ah + sxy * sxy)
-            mt[i] = 2.0 * pm / 3.0
-            sint_tr[i] = math.sqrt(pm * pm + 3.0 * d * d)
-            if c >= 0 and d + abs(pm) > 0.0:
-                a, b, dep, s2 = plane_stress_return(c, hpar[mat_id[i]], ep[i], pm, d, G3[i] / 3.0, Ey[i])
-                if b < 1.0:
-                    ep[i] += dep
-                    Mi[i] = b
-                    mt[i] = pm * (a - b) / (1.0 - b)
-                    sint_tr[i] = s2 / b
-            continue
-        szz = s[i, 3] + nuzz[i] * ((sxx - s[i, 0]) + (syy - s[i, 1]))
-        m = (sxx + syy + szz) / 3.0
-        si = math.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy * sxy)
-        M = 1.0
-        if c >= 0 and si > 0.0:
-            M, dep = return_map(c, hpar[mat_id[i]], ep[i], si, G3[i])
-            ep[i] += dep
-        Mi[i] = M
-        mt[i] = m
-        sint_tr[i] = si
-        szz_pl[i] = (szz - m) * M + m
+        trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr,
+                     szz_pl)

@@ -78,6 +78,7 @@ def test_plastic_cases_physics(tiny):
     assert tiny["nl1"]["metrics"]["max_rel_err"] < 0.02
     m = tiny["hill-cylinder"]["metrics"]
     assert m["elastic_bore_err"] < 0.05 and m["settles_below"] == 1.0
+    assert m["front_err_in_elements"] <= 1.0      # measured 0.5 (tiny and quick)
     assert tiny["plastic-hole"]["metrics"]["curve_max_dev"] < 0.05
 
 
