@@ -1,4 +1,5 @@
-"""Plastic verification cases (issue 5): ``plastic-homogeneous``, ``nl1`` and ``hill-cylinder``.
+"""Plastic verification cases (issue 5): ``plastic-homogeneous``, ``nl1``, ``hill-cylinder``,
+``plastic-hole`` and ``plastic-inclusion``.
 
 Registered into :data:`benchmarks.cases.CASES` by :func:`register`. References: the J2
 material point of :mod:`coupling.analytic` (exact for the strain paths used) and Hill's limit
@@ -240,6 +241,148 @@ def _plastic_hole(size):
                        "surface layer (half the neighbours) yields late, a known artefact"])
 
 
+def _inclusion_materials():
+    """Steel matrix (linear hardening) around a soft, weak inclusion (Voce hardening): different
+    E, nu, yield stress and hardening law. Under tension the matrix yields first at the pole of
+    the inclusion (~0.45 sigma_y of the matrix), the inclusion later (~0.6), and from ~0.78 a
+    plastic band grows from the pole diagonally into the matrix."""
+    from scene import material
+
+    m = material("matrix", rho=7800.0, E=200e9, nu=0.3, yield_stress=400e6, hardening={"kind": "linear", "H": 2e9})
+    i = material("inclusion", rho=2700.0, E=20e9, nu=0.33, yield_stress=60e6,
+                 hardening={"kind": "voce", "saturation": 90e6, "b": 300.0, "H": 1e9})
+    return m, i
+
+
+def _plastic_inclusion(size):
+    import time
+    from dataclasses import replace
+
+    from scipy.spatial import cKDTree
+
+    import fem
+    from coupling import fem_to_dem, intensity, surface_layers
+    from dem.simulation import Simulation
+    from scene import BoundaryCondition, LoadingProgramme
+
+    from .cases import inclusion_scene
+
+    base = inclusion_scene(size, "stiff")      # the elastic case's quarter plate (5 R x 5 R) and rollers
+    R = 0.2
+    mat, inc = _inclusion_materials()
+    S = 0.85 * mat.yield_stress                # past first yield of both, below the lobe's spread to the edges
+    # the traction moves from 'right' to 'top' (the problem is symmetric in x <-> y): the matrix yields
+    # at the pole (R, 0), next to the flat hex row of 'bottom', not the staircase edge 'left'; and the
+    # DEM's loaded edge is then a flat row too (loaded on the staircase 'right', a homogeneous elastic
+    # plate is 1.15 % stiffer than exact, d-independent; on 'top' 0.35 % softer)
+    bcs = tuple(BoundaryCondition("top", "traction", {"ty": S}) if bc.kind == "traction" else bc for bc in base.bcs)
+    regions = tuple(replace(r, material=inc.name) for r in base.regions)
+    L = base.geometry.bbox[3]
+    cp = max(math.sqrt(m.p_wave_modulus(base.physics.plane) / m.rho) for m in (mat, inc))
+    T = 100 * L / cp
+    d = R / {"tiny": 6, "quick": 12, "full": 24}[size]
+    h = R / {"tiny": 2, "quick": 4, "full": 8}[size]
+    sc = base.with_(materials=(mat, inc), regions=regions, material=mat.name, bcs=bcs,
+                    loading=LoadingProgramme((0.0, T), (0.0, 1.0)),
+                    dem=dict(spacing=d, damping="local", damping_coefficient=0.7, equilibrium_tol=1e-6,
+                             max_settle_time=2 * T),
+                    fem=dict(mesh_size=h, order=2, increments=10))
+    t0 = time.perf_counter()
+    res = fem.solve(sc, keep_increments=True)
+    t_fem = time.perf_counter() - t0
+    top = np.flatnonzero(np.abs(res.nodes[:, 1] - L) < 1e-9)
+    fem_f = np.array([hh["factor"] for hh in res.history])
+    fem_u = np.array([np.asarray(u).reshape(-1, 2)[top, 1].mean() for u in res.u_history])
+    t0 = time.perf_counter()
+    sim = Simulation(sc)
+    el_top = np.flatnonzero(sim.bc.fext.any(axis=1))
+    curve = []
+    while sim.state.t < T:
+        sim.advance(200)
+        curve.append((sim.load_factor(sim.state.t - sim.dt), float(sim.displacement[el_top, 1].mean())))
+    settled = sim.settle()
+    curve.append((1.0, float(sim.displacement[el_top, 1].mean())))
+    t_dem = time.perf_counter() - t0
+    c = np.array(curve)
+    dem_at = np.interp(fem_f, c[:, 0], c[:, 1])
+    x, A, ep = sim.packing.x, sim.packing.area, sim.state.ep
+    r = np.hypot(x[:, 0], x[:, 1])
+    layer = surface_layers(sim.packing)
+    matrix = sim.model.mat_id == sc.material_index(mat.name)
+    # the FEM's plastic strain at its quadrature points (element by element): the nodal projection
+    # res.ep is continuous and smears the inclusion's plastic strain across the interface
+    X = res.basis.global_coordinates().value.reshape(2, -1).T
+    wq = np.asarray(res.basis.dx).reshape(-1)
+    epq = np.asarray(res.ep_qp).reshape(-1)
+    mq = np.repeat(res.mat_ids, res.ep_qp.shape[1]) == sc.material_index(mat.name)
+    rq = np.hypot(X[:, 0], X[:, 1])
+    _, k = cKDTree(X).query(x)
+    th = 1e-5
+    ep_d, ep_f = ep > th, epq[k] > th
+    inner = layer >= 1
+
+    def jaccard(m):
+        return float((ep_d & ep_f & m).sum() / max(((ep_d | ep_f) & m).sum(), 1))
+
+    # area-averaged stress inside the inclusion (off the interface and the symmetry edges)
+    inside = (r < R - 1.5 * d) & inner
+    f = fem_to_dem(res, x)["stress"]
+    s_in = np.average(sim.stress()[inside], axis=0, weights=A[inside])
+    f_in = np.average(f[inside], axis=0, weights=A[inside])
+    scale = float(intensity(f_in[None])[0])
+    # per material: mean ep over the material within 3 R (DEM: element areas; FEM: quadrature weights)
+    near_d, near_q = r < 3 * R, rq < 3 * R
+    ep_m = (np.average(ep[near_d & matrix], weights=A[near_d & matrix]),
+            np.average(epq[near_q & mq], weights=wq[near_q & mq]))
+    ep_i = (np.average(ep[~matrix], weights=A[~matrix]), np.average(epq[~mq], weights=wq[~mq]))
+    metrics = dict(curve_max_dev=float(np.max(np.abs(dem_at - fem_u)) / np.max(np.abs(fem_u))),
+                   final_disp_err=float(abs(c[-1, 1] / fem_u[-1] - 1)),
+                   fem_curve_nonlinearity=float(fem_u[-1] / (fem_u[1] / fem_f[1]) - 1),
+                   plastic_area_ratio=float(A[ep_d].sum() / A[ep_f].sum()),
+                   plastic_zone_jaccard=jaccard(np.ones(len(x), bool)),
+                   plastic_zone_jaccard_interior=jaccard(inner),
+                   matrix_plastic_area_ratio=float(A[ep_d & matrix].sum() / A[ep_f & matrix].sum()),
+                   matrix_plastic_zone_jaccard=jaccard(matrix),
+                   inclusion_plastic_fraction_dem=float(A[ep_d & ~matrix].sum() / A[~matrix].sum()),
+                   inclusion_plastic_fraction_fem=float(wq[(epq > th) & ~mq].sum() / wq[~mq].sum()),
+                   inside_err_fem=float(np.max(np.abs(s_in - f_in)[:3]) / scale),
+                   dem_sxx_in=float(s_in[0]), fem_sxx_in=float(f_in[0]),
+                   dem_syy_in=float(s_in[1]), fem_syy_in=float(f_in[1]),
+                   dem_intensity_in=float(intensity(s_in[None])[0]), fem_intensity_in=scale,
+                   matrix_mean_ep_dem=float(ep_m[0]), matrix_mean_ep_fem=float(ep_m[1]),
+                   matrix_mean_ep_err=float(abs(ep_m[0] / ep_m[1] - 1)),
+                   inclusion_mean_ep_dem=float(ep_i[0]), inclusion_mean_ep_fem=float(ep_i[1]),
+                   inclusion_mean_ep_err=float(abs(ep_i[0] / ep_i[1] - 1)),
+                   dem_elements=float(sim.n), dem_steps=float(sim.state.step), dem_settled=float(settled),
+                   dem_unbalanced_ratio=sim.unbalanced_ratio, dem_wall_s=t_dem, fem_wall_s=t_fem)
+    return dict(metrics=metrics,
+                arrays=dict(dem_x=x, dem_ep=ep, fem_ep_at_dem=epq[k], dem_matrix=matrix, dem_inside=inside,
+                            curve=c, fem_f=fem_f, fem_u=fem_u, S=np.array([S]), R=np.array([R])),
+                params=dict(S=S, S_over_matrix_yield=S / mat.yield_stress, R=R, plate_half_width=L, load="ty on top",
+                            matrix=dict(E=mat.E, nu=mat.nu, yield_stress=mat.yield_stress, hardening="linear",
+                                        H=mat.hardening.H),
+                            inclusion=dict(E=inc.E, nu=inc.nu, yield_stress=inc.yield_stress, hardening="voce",
+                                           saturation=inc.hardening.saturation, b=inc.hardening.b,
+                                           H=inc.hardening.H),
+                            spacing=d, R_over_d=R / d, mesh_size=h, fem_increments=10, plane=base.physics.plane,
+                            ep_threshold=th, ramp_s=T, dt=sim.dt),
+                notes=["quarter plate 5 R x 5 R with a circular inclusion (the 'inclusion' scene), tension "
+                       "0.85 sigma_y(matrix) on 'top' (moved from 'right': the pole (R, 0), where the matrix "
+                       "yields, then lies on the flat hex row of 'bottom'); steel matrix (E 200 GPa, yield "
+                       "400 MPa, linear H 2 GPa), soft weak inclusion (E 20 GPa, nu 0.33, yield 60 MPa, Voce "
+                       "to 90 MPa, b 300, H 1 GPa): the matrix yields first at the pole, the whole inclusion "
+                       "later, then a plastic band grows from the pole diagonally into the matrix",
+                       "plastic zone = ep > 1e-5 at the DEM centres, the FEM's at the nearest quadrature point "
+                       "(not the nodal projection, which smears ep across the interface); the inclusion is "
+                       "fully plastic in both, so the matrix-only area ratio and Jaccard index are the "
+                       "discriminating ones",
+                       "per-material mean ep: the matrix within 3 R, the whole inclusion; ep amplifies a stress "
+                       "difference by E/H_t and the zone boundary sits where sigma_eq is flat (FEM, h = R/4: "
+                       "S -3 % / +3 % -> matrix plastic area 0.037 / 0.086 m^2 against 0.059), so a 1-2 % stress difference reads 10-30 % in the matrix mean ep",
+                       "inside stress: area-weighted mean over the DEM elements with r < R - 1.5 d and layer "
+                       ">= 1, max error over xx, yy, xy relative to the FEM inside intensity"])
+
+
 def register(CASES, Case):
     CASES["plastic-hole"] = Case(
         "plastic-hole", "plate with a hole in tension past yield: load-displacement curve and plastic zone vs FEM",
@@ -257,3 +400,11 @@ def register(CASES, Case):
         "bracketed within 3 %", _hill,
         {"elastic_bore_err": ("<=", 0.02), "settles_below": ("==", 1.0), "collapses_above": ("==", 1.0)},
         dict(tiny=10, quick=40, full=300))
+    CASES["plastic-inclusion"] = Case(
+        "plastic-inclusion", "bimaterial plate past yield: soft weak Voce inclusion in a linear-hardening steel "
+        "matrix; load-displacement, plastic zones and the inside stress vs FEM", _plastic_inclusion,
+        {"curve_max_dev": ("<=", 0.01), "inside_err_fem": ("<=", 0.03), "plastic_area_ratio": (">=", 0.8),
+         "plastic_zone_jaccard": (">=", 0.75), "matrix_plastic_area_ratio": (">=", 0.8),
+         "matrix_plastic_zone_jaccard": (">=", 0.75),
+         "inclusion_mean_ep_err": ("<=", 0.05)},
+        dict(tiny=5, quick=15, full=130))

@@ -163,7 +163,46 @@ def fig_plastic_hole(a, c):
     return [("plastic_hole.png", _png(fig), "Plate with a hole past yield: load-displacement and plastic zone, DEM vs FEM")]
 
 
-FIGS = {"plastic-hole": fig_plastic_hole, "isotropy": fig_isotropy, "poisson-range": fig_poisson, "lame": fig_lame, "kirsch": fig_kirsch,
+def fig_plastic_inclusion(a, c):
+    plt = _plt()
+    fig, axs = plt.subplots(1, 3, figsize=(15, 4.4))
+    cv, S = a["curve"], a["S"][0]
+    axs[0].plot(cv[:, 1] * 1e3, cv[:, 0] * S / 1e6, "-", label="DEM (quasi-static ramp)")
+    axs[0].plot(a["fem_u"] * 1e3, a["fem_f"] * S / 1e6, "o", mfc="none", label="FEM increments")
+    axs[0].set_xlabel("mean displacement of the loaded edge (mm)"), axs[0].set_ylabel("traction (MPa)")
+    m = c.get("metrics", {})
+    axs[0].set_title(f"max deviation {m.get('curve_max_dev', float('nan')):.2%} of the FEM's")
+    axs[0].legend(fontsize=8)
+    x, R = a["dem_x"], float(a["R"][0])
+    ed, ef = a["dem_ep"] > 1e-5, a["fem_ep_at_dem"] > 1e-5
+    th = np.linspace(0.0, math.pi / 2, 91)
+    lim = min(float(x.max()), 3.0 * R)
+    axs[1].scatter(x[:, 0], x[:, 1], s=3, c="0.85")
+    for msk, col, lab in ((ed & ef, "tab:green", "plastic in both"), (ed & ~ef, "tab:blue", "DEM only"),
+                          (~ed & ef, "tab:red", "FEM only")):
+        axs[1].scatter(x[msk, 0], x[msk, 1], s=7, c=col, label=lab)
+    axs[1].set_title(f"plastic zone (ep > 1e-5): Jaccard {m.get('plastic_zone_jaccard', float('nan')):.2f}, "
+                     f"matrix {m.get('matrix_plastic_zone_jaccard', float('nan')):.2f}", fontsize=9)
+    axs[1].legend(fontsize=7, loc="upper right")
+    lg = {k: np.log10(np.maximum(a[k], 1e-6)) for k in ("dem_ep", "fem_ep_at_dem")}
+    vmax = float(np.percentile(np.concatenate(list(lg.values())), 99.5))
+    up = x[:, 1] > x[:, 0]                          # DEM above the diagonal, FEM below (the band crosses it)
+    sc = axs[2].scatter(x[up, 0], x[up, 1], s=7, c=lg["dem_ep"][up], vmin=-5, vmax=max(vmax, -4), cmap="viridis")
+    axs[2].scatter(x[~up, 0], x[~up, 1], s=7, c=lg["fem_ep_at_dem"][~up], vmin=-5, vmax=max(vmax, -4), cmap="viridis")
+    axs[2].plot([0, lim], [0, lim], "w--", lw=0.8)
+    box = dict(facecolor="w", alpha=0.8, lw=0)
+    axs[2].text(0.03 * lim, 0.92 * lim, "DEM", fontsize=10, bbox=box)
+    axs[2].text(0.85 * lim, 0.05 * lim, "FEM", fontsize=10, bbox=box)
+    axs[2].set_title("log10 ep at the DEM centres (FEM: nearest quadrature point)", fontsize=9)
+    fig.colorbar(sc, ax=axs[2], shrink=0.8)
+    for ax in axs[1:]:
+        ax.plot(R * np.cos(th), R * np.sin(th), "k-", lw=1)
+        ax.set_aspect("equal"), ax.set_xlim(0, lim), ax.set_ylim(0, lim)
+    return [("plastic_inclusion.png", _png(fig), "Soft weak inclusion in a steel matrix past yield: "
+             "load-displacement, plastic zones and ep, DEM vs FEM (the inclusion outline in black)")]
+
+
+FIGS = {"plastic-hole": fig_plastic_hole, "plastic-inclusion": fig_plastic_inclusion, "isotropy": fig_isotropy, "poisson-range": fig_poisson, "lame": fig_lame, "kirsch": fig_kirsch,
         "inclusion": fig_inclusion}
 
 

@@ -20,7 +20,8 @@ def tiny():
 
 def test_registry():
     assert set(C.CASES) == {"isotropy", "poisson-range", "lame", "kirsch", "inclusion",
-                            "plastic-homogeneous", "nl1", "hill-cylinder", "plastic-hole"}
+                            "plastic-homogeneous", "nl1", "hill-cylinder", "plastic-hole",
+                            "plastic-inclusion"}
     for c in C.CASES.values():
         assert c.tolerances and c.description and set(c.expected_s) == {"tiny", "quick", "full"}
 
@@ -79,6 +80,17 @@ def test_plastic_cases_physics(tiny):
     m = tiny["hill-cylinder"]["metrics"]
     assert m["elastic_bore_err"] < 0.05 and m["settles_below"] == 1.0
     assert tiny["plastic-hole"]["metrics"]["curve_max_dev"] < 0.05
+
+
+def test_plastic_inclusion_physics(tiny):
+    r = tiny["plastic-inclusion"]
+    m, S = r["metrics"], r["params"]["S"]               # measured at tiny (R/d = 6): 0.0088, 0.0054, 0.71, 0.052
+    assert m["curve_max_dev"] < 0.02
+    assert m["inside_err_fem"] < 0.02
+    assert m["inclusion_plastic_fraction_fem"] == 1.0    # the soft inclusion yields throughout
+    assert 0.2 * S < m["fem_syy_in"] < 0.4 * S           # and sheds load (measured 0.30 S)
+    assert m["matrix_plastic_zone_jaccard"] > 0.6 and m["plastic_area_ratio"] > 0.7
+    assert m["inclusion_mean_ep_err"] < 0.1
 
 
 def test_broken_tolerance_fails(tiny):
