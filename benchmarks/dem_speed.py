@@ -16,11 +16,15 @@ import time
 import numpy as np
 
 
-def bench_scene(n_target: int, mean_stress="stable", model="many-body", plastic=False):
+def bench_scene(n_target: int, mean_stress="stable", model="many-body", plastic="off"):
+    """``plastic``: "off" (elastic material), "idle" (a yield stress the run never reaches: the
+    plasticity passes run, nothing yields) or "yielding" (a perfectly plastic material with a
+    yield stress of 1 kPa, stretched by :func:`measure`: every element yields every step)."""
     from scene import DemSettings, Physics, Rectangle, Scene, material
 
     side = math.sqrt(n_target / (2 / math.sqrt(3)))
-    plastic_kw = dict(yield_stress=250e6, hardening={"kind": "linear", "H": 1e9}) if plastic else {}
+    plastic_kw = {"off": {}, "idle": dict(yield_stress=250e6, hardening={"kind": "linear", "H": 1e9}),
+                  "yielding": dict(yield_stress=1e3)}[plastic]
     mat = material("steel", rho=7800.0, E=200e9, nu=0.3, **plastic_kw)
     return Scene(Rectangle(0, 0, side, side), (mat,), physics=Physics(plane="strain"),
                  dem=DemSettings(spacing=1.0, damping="none", mean_stress=mean_stress, model=model))
@@ -35,6 +39,8 @@ def measure(n_target: int, threads: int, steps: int = 0, **kw) -> dict:
     sim = Simulation(bench_scene(n_target, **kw))
     rng = np.random.default_rng(0)
     sim.state.v[:] = 1e-6 * rng.standard_normal(sim.state.v.shape)
+    if kw.get("plastic") == "yielding":  # stretch along x by 1e-8 per step (~2 kPa of trial stress)
+        sim.state.v[:, 0] += 1e-8 / sim.dt * (sim.packing.x[:, 0] - sim.packing.x[:, 0].mean())
     sim.advance(2)  # compile / warm up
     steps = steps or max(20, int(2e7 / sim.n))
     t0 = time.perf_counter()
@@ -43,7 +49,8 @@ def measure(n_target: int, threads: int, steps: int = 0, **kw) -> dict:
     nbytes = sum(a.nbytes for a in vars(sim.state).values() if isinstance(a, np.ndarray))
     nbytes += sum(a.nbytes for a in vars(sim.model).values() if isinstance(a, np.ndarray))
     nbytes += sum(a.nbytes for a in vars(sim.packing).values() if isinstance(a, np.ndarray))
-    return dict(n=sim.n, bonds=sim.packing.n_bonds, threads=threads, steps=steps, wall_s=wall,
+    yielding = float(np.mean(sim.state.Mi < 1.0)) if sim.state.Mi is not None else 0.0
+    return dict(n=sim.n, bonds=sim.packing.n_bonds, threads=threads, steps=steps, wall_s=wall, yielding=yielding,
                 element_steps_per_s=sim.n * steps / wall, bond_steps_per_s=sim.packing.n_bonds * steps / wall,
                 bytes_per_element=nbytes / sim.n)
 
@@ -54,17 +61,20 @@ def main(argv=None):
     ap.add_argument("--threads", nargs="+", type=int, default=[1, 2])
     ap.add_argument("--mean-stress", default="stable", choices=["stable", "lagged"])
     ap.add_argument("--model", default="many-body", choices=["many-body", "pair-wise"])
-    ap.add_argument("--plastic", action="store_true", help="a yielding material (plasticity passes on)")
+    ap.add_argument("--plastic", nargs="?", const="idle", default="off", choices=["off", "idle", "yielding"],
+                    help="a material with a yield stress: never reached (idle, the default of a bare "
+                         "--plastic) or reached by every element every step (yielding)")
     ap.add_argument("--json", default="")
     a = ap.parse_args(argv)
     rows = []
-    print(f"{'N':>9} {'bonds':>9} {'thr':>3} {'steps':>6} {'el-steps/s':>11} {'bond-steps/s':>12} {'B/elem':>7}")
+    print(f"{'N':>9} {'bonds':>9} {'thr':>3} {'steps':>6} {'el-steps/s':>11} {'bond-steps/s':>12} {'B/elem':>7}"
+          f" {'yielding':>8}")
     for n in a.sizes:
         for th in a.threads:
             r = measure(int(n), th, mean_stress=a.mean_stress, model=a.model, plastic=a.plastic)
             rows.append(r)
             print(f"{r['n']:>9} {r['bonds']:>9} {th:>3} {r['steps']:>6} {r['element_steps_per_s']:>11.3e} "
-                  f"{r['bond_steps_per_s']:>12.3e} {r['bytes_per_element']:>7.0f}", flush=True)
+                  f"{r['bond_steps_per_s']:>12.3e} {r['bytes_per_element']:>7.0f} {r['yielding']:>8.1%}", flush=True)
     for th in a.threads:
         sel = [r for r in rows if r["threads"] == th]
         if len(sel) >= 2:

@@ -105,7 +105,7 @@ def _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, t
     bf[b, 1] = ey
     bf[b, 2] = bfx
     bf[b, 3] = bfy
-    return work, abs(bfx) + abs(bfy)
+    return work, abs(bfx) + abs(bfy), ex, ey, bfx, bfy
 
 
 @njit(parallel=True)
@@ -117,7 +117,8 @@ def bonds(kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, trac
     work = 0.0
     fsum = 0.0
     for b in prange(bi.shape[0]):
-        w, fs = _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work)
+        w, fs, _, _, _, _ = _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
+                                  track_work)
         work += w
         fsum += fs
     return work, fsum
@@ -131,9 +132,9 @@ def _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
     Fx += fext[i, 0] * load
     Fy += fext[i, 1] * load
     vi = Vinv[i]
-    # out-of-plane stress (15): plane strain d szz = nu (d sxx + d syy); plane stress szz = 0;
-    # plastic scenes: the returned value of (22) from the trial pass
-    if plastic:
+    # out-of-plane stress (15): plane strain d szz = nu (d sxx + d syy) (of the corrected stress
+    # in plastic scenes); plane stress szz = 0; a yielding element: the returned value of (22)
+    if plastic and pl[1][i] < 1.0:
         szz = szz_pl[i]
     else:
         szz = s[i, 3] + nuzz[i] * ((sxx - s[i, 0]) + (syy - s[i, 1]))
@@ -392,12 +393,14 @@ def run_steps(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
             volumetric(kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, dm)
         wk, fsum = bonds(kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work)
         work += wk
+        ny = 0
         if plastic:
-            trial(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt,
-                  sint_tr, szz_pl)
+            ny = trial(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi,
+                       mt, sint_tr, szz_pl)
+        # no element yields: the element pass needs no correction (the trial is the answer)
         r = elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lag, m_prev, dm, fext, f_now, inv_m,
                      inv_J, fixmask, damp_local, damp_visc, dt, A, periodic, kin, vel, s, f, max_step,
-                     plastic, szz_pl, (adj_nb, Mi, mt, bcon, bst), diag)
+                     plastic and ny > 0, szz_pl, (adj_nb, Mi, mt, bcon, bst), diag)
         t += dt
         st = _finish_step(t, out, work, fsum, r[0], r[1], r[2], r[3], r[4], r[5], r[6], vol,
                           stop_ratio, step, diag)
@@ -411,26 +414,79 @@ def run_steps(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
 
 
 @njit(inline="always")
-def _scatter_stress(b, bi, bj, bcon, bf, acc):
-    """Add bond b's share of the average stress (5), (q / V) n (x) f (xy symmetrised, before the
-    1/V), to both of its elements: the normal and the force both flip sign at j."""
-    i = bi[b]
-    j = bj[b]
-    ex = bf[b, 0]
-    ey = bf[b, 1]
-    fx = bf[b, 2]
-    fy = bf[b, 3]
-    pxx = ex * fx
-    pyy = ey * fy
-    pxy = 0.5 * (ex * fy + ey * fx)
-    qi = bcon[b, 3]
-    qj = bcon[b, 4]
-    acc[i, 0] += qi * pxx
-    acc[i, 1] += qi * pyy
-    acc[i, 2] += qi * pxy
-    acc[j, 0] += qj * pxx
-    acc[j, 1] += qj * pyy
-    acc[j, 2] += qj * pxy
+def _trials(e0, e1, acc, tp):
+    """Return map (:func:`dem.plastic.trial_stress`) of elements e0..e1-1 from their summed trial
+    stress ``acc`` (before the 1/V), which is zeroed for the next step; returns how many yield."""
+    Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg = tp
+    ny = 0
+    for e in range(e0, e1):
+        vi = Vinv[e]
+        trial_stress(e, acc[e, 0] * vi, acc[e, 1] * vi, acc[e, 2] * vi, nuzz, s, mat_id, hcode, hpar, G3, Ey,
+                     pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
+        acc[e, 0] = 0.0
+        acc[e, 1] = 0.0
+        acc[e, 2] = 0.0
+        if Mi[e] < 1.0:
+            ny += 1
+    return ny
+
+
+@njit(inline="always")
+def _bond_loop(kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work, plastic, acc, tp):
+    """The one-thread bond loop: (internal work, sum of |f|_1, number of yielding elements).
+
+    In plastic scenes it also sums each bond's share (q / V) n (x) f of the trial average stress
+    (5) into its elements (the i end in registers: bonds are sorted by i, and i < j) and runs an
+    element's return map as soon as its last bond is done: all bonds of element e have i <= e,
+    so e is complete once the loop passes to a bond with i > e. No second gather of the bond
+    forces, no separate trial loop."""
+    work = 0.0
+    fsum = 0.0
+    ny = 0
+    nb = bi.shape[0]
+    n = acc.shape[0]
+    e0 = 0
+    cur = np.int64(bi[0]) if nb > 0 else np.int64(0)
+    ax = 0.0
+    ay = 0.0
+    axy = 0.0
+    for b in range(nb):
+        if plastic:
+            i = np.int64(bi[b])
+            if i != cur:
+                acc[cur, 0] += ax
+                acc[cur, 1] += ay
+                acc[cur, 2] += axy
+                ax = 0.0
+                ay = 0.0
+                axy = 0.0
+                ny += _trials(e0, i, acc, tp)
+                e0 = i
+                cur = i
+        w, fs, ex, ey, fx, fy = _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
+                                      track_work)
+        work += w
+        fsum += fs
+        if plastic:
+            pxx = ex * fx
+            pyy = ey * fy
+            pxy = 0.5 * (ex * fy + ey * fx)
+            qi = bcon[b, 3]
+            qj = bcon[b, 4]
+            ax += qi * pxx
+            ay += qi * pyy
+            axy += qi * pxy
+            j = bj[b]
+            acc[j, 0] += qj * pxx
+            acc[j, 1] += qj * pyy
+            acc[j, 2] += qj * pxy
+    if plastic:
+        if nb > 0:
+            acc[cur, 0] += ax
+            acc[cur, 1] += ay
+            acc[cur, 2] += axy
+        ny += _trials(e0, n, acc, tp)
+    return work, fsum, ny
 
 
 @njit(parallel=True)
@@ -442,7 +498,7 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                      damp_local, damp_visc, max_step, stop_ratio,
                      kin, vel, s, f, m_prev, dm, bst, bf, out,
                      plastic, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, adj_wrev,
-                     dm_ready):
+                     dm_ready, kskip, kmax):
     """``run_steps`` on one thread with the volumetric pass and, in plastic scenes, the trial
     pass's gather replaced by scatters.
 
@@ -456,10 +512,17 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
     them as a parallel region (non-aliasing arrays): as plain serial code they are ~3x slower.
     Same model as ``run_steps``; the volumetric and trial-stress sums are taken in another order
     (round-off)."""
-    res = np.zeros(3, dtype=np.int64)
+    res = np.zeros(4, dtype=np.int64)  # status, bad elements, steps done, steps with a trial
     n = Vinv.shape[0]
     nxt = np.zeros(n)
     acc = np.zeros((n if plastic else 0, 3))
+    # skipping the trial where nothing can yield (dem.plastic, skip_bounds): margins of the last
+    # trial, the largest K_i / margin per term, and the bound's terms summed since that trial
+    skip_ok = plastic and many_body and not lagged and not periodic and kskip.shape[0] == n
+    marg = np.zeros(n if skip_ok else 0)
+    tp = (Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
+    kap = np.zeros(5)
+    gsum = np.zeros(5)
     for _c in prange(1):
         H = np.empty((2, 2))
         Hn = np.empty((2, 2))
@@ -477,6 +540,10 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
         finish = False
         res[0] = OK
         res[2] = nsteps
+        smax = -1.0
+        umax = 0.0
+        tmax = 0.0
+        armed = False
         for step in range(nsteps):
             f_now, f_next, f_mid = _step_cell(t, dt, prog_t, prog_f, prog_E, E_free, free_C, out, L0, H_prev, H,
                                               Hn, dH, A)
@@ -492,32 +559,54 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                 for i in range(n):
                     nxt[i] = 0.0
             fsum = 0.0
-            # the bond loop; in plastic scenes it also scatters the trial average stress (5) (serial
-            # code may), so that the trial needs no second gather of the bond forces
-            if plastic:
-                acc[:, :] = 0.0
+            full = plastic
+            if armed:
+                if smax < 0.0:  # the largest bond stress, after a step with corrections
+                    smax = 0.0
+                    for b in range(bi.shape[0]):
+                        smax = max(smax, abs(bst[b, 1]) + abs(bst[b, 2]))
+                gsum[0] += umax
+                gsum[1] += tmax
+                gsum[2] += umax * umax
+                gsum[3] += tmax * umax
+                gsum[4] += smax * umax
+                smax += kmax[0] * umax + kmax[1] * tmax
+                used = 0.0
+                for c in range(5):
+                    used += kap[c] * gsum[c]
+                full = not (used < 1.0)
+            # the bond loop (and, in plastic scenes where an element may yield, the trial stress
+            # and return map), compiled with the switches as constants in the common cases
             if periodic or track_work:
-                for b in range(bi.shape[0]):
-                    w, fs = _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
-                                  track_work)
-                    work += w
-                    fsum += fs
-                    if plastic:
-                        _scatter_stress(b, bi, bj, bcon, bf, acc)
-            elif plastic:  # the common cases, compiled with the switches as constants
-                for b in range(bi.shape[0]):
-                    w, fs = _bond(b, kin, bi, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False)
-                    fsum += fs
-                    _scatter_stress(b, bi, bj, bcon, bf, acc)
+                w, fsum, ny = _bond_loop(kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
+                                         track_work, full, acc, tp)
+                work += w
+            elif full:
+                _, fsum, ny = _bond_loop(kin, bi, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf,
+                                         False, True, acc, tp)
             else:
-                for b in range(bi.shape[0]):
-                    w, fs = _bond(b, kin, bi, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False)
-                    fsum += fs
-            if plastic:
-                for i in range(n):
-                    vi = Vinv[i]
-                    trial_stress(i, acc[i, 0] * vi, acc[i, 1] * vi, acc[i, 2] * vi, nuzz, s, mat_id, hcode,
-                                 hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl)
+                _, fsum, ny = _bond_loop(kin, bi, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf,
+                                         False, False, acc, tp)
+            # no element yields: the element pass needs no correction (the trial is the answer)
+            corr = plastic and ny > 0
+            if full:
+                res[3] += 1
+            if skip_ok and full:
+                gsum[:] = 0.0
+                armed = ny == 0
+                if armed:
+                    kap[:] = 0.0
+                    for i in range(n):
+                        if marg[i] > 0.0:
+                            inv = 1.0 / marg[i]
+                            for c in range(5):
+                                kap[c] = max(kap[c], kskip[i, c] * inv)
+                        elif marg[i] == 0.0:  # on the yield surface: no skipping
+                            armed = False
+                else:  # corrections change the bond stresses: S unknown
+                    smax = -1.0
+            umax = 0.0
+            tmax = 0.0
             bad = 0
             unbal = 0.0
             ekin = 0.0
@@ -528,7 +617,7 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
             for i in range(n):
                 r = _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lag, m_prev, dm, fext, f_now,
                              inv_m, inv_J, fixmask, damp_local, damp_visc, dt, A, periodic, kin, vel, s, f,
-                             max_step, plastic, szz_pl, (adj_nb, Mi, mt, bcon, bst), diag)
+                             max_step, corr, szz_pl, (adj_nb, Mi, mt, bcon, bst), diag)
                 bad += r[0]
                 unbal += r[1]
                 ekin += r[2]
@@ -536,6 +625,9 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                 vsyy += r[4]
                 vsxy += r[5]
                 vszz += r[6]
+                if skip_ok:
+                    umax = max(umax, abs(kin[i, 2]) + abs(kin[i, 3]))
+                    tmax = max(tmax, abs(kin[i, 4]))
                 if stable:
                     uxi = kin[i, 2]
                     uyi = kin[i, 3]
@@ -567,4 +659,4 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                     res[2] = step + 1
                     break
                 finish = True  # converged: one more step that also reports energy and macro stress
-    return res[0], res[1], res[2]
+    return res[0], res[1], res[2], res[3]

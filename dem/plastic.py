@@ -25,6 +25,17 @@ corrected average stress is then exactly the plane-stress return. This plays the
 Newton-iterated coefficient of (22).
 
 Elements of an elastic material (no yield stress) keep M = 1.
+
+Skipping the trial where nothing can yield (one-thread kernel, stable mean-stress scheme, no
+periodic cell): the change of an element's trial stress intensity over a step is bounded by
+the step's largest displacement and rotation increments U = max(|du_x| + |du_y|) and
+Theta = max |dphi| and the largest bond stress S = max(|sigma| + |tau|),
+``d sigma_int_i <= K_i . (U, Theta, U^2, Theta U, S U)`` with per-element constants from
+:func:`skip_bounds`. After a step in which no element yields, the kernel keeps the largest
+ratio of K_i to the margin ``sigma_y - sigma_int`` of each element, sums the right-hand side
+over the following steps and runs no trial (and no correction) while the sum cannot have used up
+any element's margin. Those steps are exactly what the trial would have given (no element
+yields), so results do not depend on the skipping.
 """
 from __future__ import annotations
 
@@ -52,6 +63,36 @@ def hardening_tables(materials):
         if m.plastic:
             codes[k] = m.hardening.code
     return codes, params
+
+
+def skip_bounds(model, shear_scale, safety=1.05):
+    """Per-element constants ``K`` (N, 5) of the trial-intensity bound (module docstring) and
+    the bond constants (max X_b, max Y_b) of the bond-stress growth ``dS <= X U + Y Theta``.
+
+    Bond b (ends i, j, constants ``bcon[b] = [a, q_i cG_i, q_j cG_j, q_i, q_j, S_t]``): with
+    |dd| <= 2U the relative displacement increment, |dm_i| <= 2U W_i (W_i the sum of |volumetric
+    weights| of element i), |d sigma| + |d tau| <= X_b U + Y_b Theta with
+    X_b = 2a (1 + |q_i cG_i| W_i + |q_j cG_j| W_j + |ss|), Y_b = a |ss| (q_i + q_j); the bond
+    normal turns by |dn| <= 4U / r (r >= r0 / 2 assumed); the pair stress n (x) f changes by
+    ``S_t ((X U + Y Theta)(1 + |dn|) + 2 S |dn|)``; the element's stress by the q/V-weighted sum of
+    those and its intensity by at most 1.5 times that (von Mises is sqrt(3/2) |dev|, and plane
+    strain adds d szz = nu (d sxx + d syy)). ``safety`` covers round-off."""
+    bc = model.bcon.astype(np.float64)
+    bi, bj = model.packing.bi, model.packing.bj
+    n = model.Vinv.shape[0]
+    W = np.zeros(n)
+    np.add.at(W, np.repeat(np.arange(n), np.diff(model.adj_ptr)), np.abs(model.adj_f[:, 2].astype(np.float64)))
+    a, c1, c2, qi, qj, St = bc.T
+    ss = abs(float(shear_scale))
+    X = 2.0 * a * (1.0 + np.abs(c1) * W[bi] + np.abs(c2) * W[bj] + ss)
+    Y = a * ss * (qi + qj)
+    rinv = 2.0 / np.linalg.norm(model.packing.bond_vectors(), axis=1)
+    terms = np.column_stack([X, Y, 4.0 * X * rinv, 4.0 * Y * rinv, 8.0 * rinv]) * St[:, None]
+    K = np.zeros((n, 5))
+    np.add.at(K, bi, qi[:, None] * terms)
+    np.add.at(K, bj, qj[:, None] * terms)
+    K *= (1.5 * safety) * model.Vinv[:, None]
+    return K, np.array([safety * X.max(initial=0.0), safety * Y.max(initial=0.0)])
 
 
 @njit(inline="always")
@@ -140,49 +181,78 @@ def plane_stress_return(code, P, row, ep, pm, d, G, Ey):
 
 
 @njit(inline="always")
-def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl):
-    """Return map of element i from its trial average stress (sxx, syy, sxy): M_i and dep;
-    commits ep and the corrected sigma_zz.
+def _may_yield(seq2, code, P, row, ep, i, marg):
+    """Whether a squared stress intensity ``seq2`` is outside the yield surface at ``ep`` (no
+    square root where not needed: most elements of most steps are inside); writes the margin
+    sigma_y - sigma_int to ``marg[i]`` when ``marg`` is not empty (0 outside)."""
+    sy, _ = hardening_eval(code, P, row, ep)
+    out = seq2 > 0.0 and (sy <= 0.0 or seq2 > sy * sy)
+    if marg.shape[0] > 0:
+        marg[i] = 0.0 if out else sy - math.sqrt(seq2)
+    return out
 
-    ``mt`` receives the return centre (plane strain: the trial mean stress), ``sint_tr`` the
-    trial intensity (plane stress: the returned intensity / M, so that M sint_tr is the target
-    either way)."""
+
+@njit(inline="always")
+def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl,
+                 marg):
+    """Return map of element i from its trial average stress (sxx, syy, sxy): sets M_i and
+    commits dep to ep.
+
+    Of a yielding element (M_i < 1) ``szz_pl`` receives the returned sigma_zz of (22), ``mt``
+    the return centre (plane strain: the trial mean stress), ``sint_tr`` the trial intensity
+    (plane stress: the returned intensity / M, so that M sint_tr is the target either way); an
+    elastic element leaves all three as they were (only a yielding element's correction reads
+    them)."""
     c = hcode[mat_id[i]]
+    if marg.shape[0] > 0:
+        marg[i] = 0.0 if c >= 0 else np.inf
     if pstress:
-        Mi[i] = 1.0
-        szz_pl[i] = 0.0
         pm = 0.5 * (sxx + syy)
         ah = 0.5 * (sxx - syy)
-        d = math.sqrt(ah * ah + sxy * sxy)
-        mt[i] = 2.0 * pm / 3.0
-        sint_tr[i] = math.sqrt(pm * pm + 3.0 * d * d)
-        if c >= 0 and d + abs(pm) > 0.0:
-            a, b, dep, s2 = plane_stress_return(c, hpar, mat_id[i], ep[i], pm, d, G3[i] / 3.0, Ey[i])
-            if b < 1.0:
-                ep[i] += dep
-                Mi[i] = b
-                mt[i] = pm * (a - b) / (1.0 - b)
-                sint_tr[i] = s2 / b
+        d2 = ah * ah + sxy * sxy
+        if c >= 0 and _may_yield(pm * pm + 3.0 * d2, c, hpar, mat_id[i], ep[i], i, marg):
+            d = math.sqrt(d2)
+            if d + abs(pm) > 0.0:
+                a, b, dep, s2 = plane_stress_return(c, hpar, mat_id[i], ep[i], pm, d, G3[i] / 3.0, Ey[i])
+                if b < 1.0:
+                    ep[i] += dep
+                    Mi[i] = b
+                    mt[i] = pm * (a - b) / (1.0 - b)
+                    sint_tr[i] = s2 / b
+                    szz_pl[i] = 0.0
+                    return
+        if Mi[i] != 1.0:
+            Mi[i] = 1.0
         return
     szz = s[i, 3] + nuzz[i] * ((sxx - s[i, 0]) + (syy - s[i, 1]))
-    m = (sxx + syy + szz) / 3.0
-    si = math.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy * sxy)
-    M = 1.0
-    if c >= 0 and si > 0.0:
-        M, dep = return_map(c, hpar, mat_id[i], ep[i], si, G3[i])
-        ep[i] += dep
-    Mi[i] = M
-    mt[i] = m
-    sint_tr[i] = si
-    szz_pl[i] = (szz - m) * M + m
+    if c >= 0:
+        si2 = 0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy * sxy
+        if _may_yield(si2, c, hpar, mat_id[i], ep[i], i, marg):
+            si = math.sqrt(si2)
+            M, dep = return_map(c, hpar, mat_id[i], ep[i], si, G3[i])
+            if M < 1.0:
+                m = (sxx + syy + szz) / 3.0
+                ep[i] += dep
+                Mi[i] = M
+                mt[i] = m
+                sint_tr[i] = si
+                szz_pl[i] = (szz - m) * M + m
+                return
+    if Mi[i] != 1.0:
+        Mi[i] = 1.0
 
 
 @njit(parallel=True)
 def trial(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt,
           sint_tr, szz_pl):
     """The trial pass: the trial average stress of every element, gathered from the trial bond
-    forces, and its return map (:func:`trial_stress`)."""
+    forces, and its return map (:func:`trial_stress`). Returns how many elements yield."""
+    ny = 0
+    marg = np.empty(0)
     for i in prange(Vinv.shape[0]):
         _, _, _, sxx, syy, sxy = gather(i, adj_ptr, adj_b, adj_f, bf, Vinv, False, (adj_b, Mi, mt, bf, bf))
         trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr,
-                     szz_pl)
+                     szz_pl, marg)
+        if Mi[i] < 1.0:
+            ny += 1
+    return ny

@@ -81,9 +81,13 @@ class Simulation:
         if self.plastic and not self.model.many_body:
             raise SceneError("plasticity needs the many-body model (the pair-wise baseline is elastic)",
                              "dem.model")
-        from .plastic import hardening_tables
+        from .plastic import hardening_tables, skip_bounds
 
         self.hcode, self.hpar = hardening_tables(scene.materials)
+        # bound constants for skipping the trial where nothing can yield (one-thread kernel)
+        self.trial_steps = 0  # steps that ran the plastic trial (the others provably had no yield)
+        self.kskip, self.kmax = (skip_bounds(self.model, self.model.shear_scale) if self.plastic
+                                 else (np.zeros((0, 5)), np.zeros(2)))
         self.G3 = 3.0 * np.array([m_.G for m_ in scene.materials])[self.model.mat_id]
         self.Ey = np.array([m_.E / (3.0 * (1.0 - m_.nu)) for m_ in scene.materials])[self.model.mat_id]
         self.pstress = scene.physics.plane == "stress"
@@ -121,8 +125,8 @@ class Simulation:
         good = s.copy()
         serial = self.kernel == "serial" or (self.kernel == "auto" and numba.get_num_threads() == 1)
         run = kernels.run_steps_serial if serial else kernels.run_steps
-        extra = (m.adj_wrev, s.dm_ready) if serial else ()
-        status, nbad, done = run(
+        extra = (m.adj_wrev, s.dm_ready, self.kskip, self.kmax) if serial else ()
+        r = run(
             int(nsteps), s.t, self.dt, self.prog_t, self.prog_f, m.lagged, m.many_body, track_work,
             m.adj_ptr, m.adj_b, m.adj_nb, m.adj_f, m.adj_o, m.packing.bi, m.packing.bj, m.sh, m.bcon,
             m.periodic, m.Vinv, m.inv_m, m.inv_J, m.nuzz, m.shear_scale,
@@ -133,6 +137,8 @@ class Simulation:
             self.plastic, m.mat_id, self.hcode, self.hpar, self.G3, self.Ey, self.pstress, s.ep, s.Mi, s.mt,
             s.sint_tr, s.szz_pl,
             *extra)
+        status, nbad, done = r[0], r[1], r[2]
+        self.trial_steps += int(r[3]) if serial else int(done) * self.plastic
         s.dm_ready = serial and m.many_body and not m.lagged
         s.t = float(self._out[0])
         s.step += int(done)

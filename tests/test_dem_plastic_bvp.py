@@ -62,3 +62,25 @@ def test_hill_limit_pressure_bracketed_within_3_percent():
     ok_hi, _, u_hi, _, msg = res[1.03]
     assert ok_lo and not ok_hi, res
     assert u_hi > 3 * u_lo or "plastic collapse" in msg, res
+
+
+def test_trial_skipping_is_exact():
+    """The one-thread kernel skips the plastic trial on steps where the bound of dem.plastic
+    proves that no element can yield: a ramp through first yield (0.59 p_lim) to 0.8 p_lim gives
+    the same state to round-off with and without skipping, and most of the elastic part of the
+    ramp is skipped."""
+    sc, mat, plim, a, b = cylinder(0.8, spacing=0.04)
+    sims = []
+    for skip in (True, False):
+        sim = Simulation(sc, kernel="serial")
+        if not skip:
+            sim.kskip = np.zeros((0, 5))
+        sim.run(settle=False)
+        sims.append(sim)
+    on, off = sims
+    assert off.trial_steps == off.state.step
+    assert 0.25 * on.state.step < off.state.step - on.trial_steps  # (measured: 0.5 of the steps skipped)
+    assert np.any(on.state.Mi < 1.0) and np.array_equal(on.state.Mi < 1.0, off.state.Mi < 1.0)
+    scale = np.abs(off.state.s).max()
+    assert np.abs(on.state.s - off.state.s).max() < 1e-9 * scale
+    assert np.abs(on.state.ep - off.state.ep).max() < 1e-9 * off.state.ep.max()
