@@ -499,11 +499,13 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                      kin, vel, s, f, m_prev, dm, bst, bf, out,
                      plastic, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, adj_wrev,
                      dm_ready, kskip, kmax):
-    """``run_steps`` on one thread with the volumetric pass and, in plastic scenes, the trial
-    pass's gather replaced by scatters.
+    """``run_steps`` on one thread with the volumetric pass replaced by a scatter and, in plastic
+    scenes, the trial pass fused into the bond loop (:func:`_bond_loop`) and skipped on steps
+    where the bound of :func:`dem.plastic.skip_bounds` proves that no element can yield
+    (non-periodic scenes, stable scheme; returns the number of steps that ran the trial as a
+    fourth value).
 
-    The bond loop adds each bond's share of the trial average stress to both of its elements, so
-    the trial is a plain loop over elements. As each element moves it adds its displacement increment to the next step's volumetric
+    As each element moves it adds its displacement increment to the next step's volumetric
     term of its neighbours (``adj_wrev[k]``: weight of the reverse adjacency entry) and of itself;
     serial code may scatter, and the data are in cache. ``dm`` leaves holding the next step's
     term; ``dm_ready`` says it does on entry (otherwise the first step gathers, like

@@ -75,8 +75,9 @@ def skip_bounds(model, shear_scale, safety=1.05):
     X_b = 2a (1 + |q_i cG_i| W_i + |q_j cG_j| W_j + |ss|), Y_b = a |ss| (q_i + q_j); the bond
     normal turns by |dn| <= 4U / r (r >= r0 / 2 assumed); the pair stress n (x) f changes by
     ``S_t ((X U + Y Theta)(1 + |dn|) + 2 S |dn|)``; the element's stress by the q/V-weighted sum of
-    those and its intensity by at most 1.5 times that (von Mises is sqrt(3/2) |dev|, and plane
-    strain adds d szz = nu (d sxx + d syy)). ``safety`` covers round-off."""
+    those and its intensity by at most sqrt(3/2 (1 + 2 nu^2)) times that (von Mises is
+    sqrt(3/2) |dev|, and plane strain adds d szz = nu (d sxx + d syy), |d szz| <= sqrt(2) |nu|
+    |d s|; 1.5 for nu <= 1/2, 2.1 for an auxetic nu -> -1). ``safety`` covers round-off."""
     bc = model.bcon.astype(np.float64)
     bi, bj = model.packing.bi, model.packing.bj
     n = model.Vinv.shape[0]
@@ -91,7 +92,8 @@ def skip_bounds(model, shear_scale, safety=1.05):
     K = np.zeros((n, 5))
     np.add.at(K, bi, qi[:, None] * terms)
     np.add.at(K, bj, qj[:, None] * terms)
-    K *= (1.5 * safety) * model.Vinv[:, None]
+    nz = np.asarray(model.nuzz, dtype=np.float64)
+    K *= (safety * np.sqrt(1.5 * (1.0 + 2.0 * nz * nz)) * model.Vinv)[:, None]
     return K, np.array([safety * X.max(initial=0.0), safety * Y.max(initial=0.0)])
 
 
@@ -192,6 +194,39 @@ def _may_yield(seq2, code, P, row, ep, i, marg):
     return out
 
 
+@njit
+def _return_plane_stress(i, pm, d2, c, hpar, row, ep, G3, Ey, Mi, mt, sint_tr, szz_pl):
+    """Plane-stress return of element i (called only where it may yield: a function call, not
+    inlined, keeps the kernels small); True if it yields."""
+    d = math.sqrt(d2)
+    if d + abs(pm) > 0.0:
+        a, b, dep, s2 = plane_stress_return(c, hpar, row, ep[i], pm, d, G3[i] / 3.0, Ey[i])
+        if b < 1.0:
+            ep[i] += dep
+            Mi[i] = b
+            mt[i] = pm * (a - b) / (1.0 - b)
+            sint_tr[i] = s2 / b
+            szz_pl[i] = 0.0
+            return True
+    return False
+
+
+@njit
+def _return_plane_strain(i, sxx, syy, szz, si2, c, hpar, row, ep, G3, Mi, mt, sint_tr, szz_pl):
+    """Radial return of element i (plane strain, (22) for sigma_zz); True if it yields."""
+    si = math.sqrt(si2)
+    M, dep = return_map(c, hpar, row, ep[i], si, G3[i])
+    if M < 1.0:
+        m = (sxx + syy + szz) / 3.0
+        ep[i] += dep
+        Mi[i] = M
+        mt[i] = m
+        sint_tr[i] = si
+        szz_pl[i] = (szz - m) * M + m
+        return True
+    return False
+
+
 @njit(inline="always")
 def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl,
                  marg):
@@ -202,42 +237,26 @@ def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress
     the return centre (plane strain: the trial mean stress), ``sint_tr`` the trial intensity
     (plane stress: the returned intensity / M, so that M sint_tr is the target either way); an
     elastic element leaves all three as they were (only a yielding element's correction reads
-    them)."""
+    them). ``marg`` (when not empty) receives the margin to the yield surface (0 if it may
+    yield, inf for an elastic material)."""
     c = hcode[mat_id[i]]
+    row = mat_id[i]
     if marg.shape[0] > 0:
         marg[i] = 0.0 if c >= 0 else np.inf
     if pstress:
         pm = 0.5 * (sxx + syy)
         ah = 0.5 * (sxx - syy)
         d2 = ah * ah + sxy * sxy
-        if c >= 0 and _may_yield(pm * pm + 3.0 * d2, c, hpar, mat_id[i], ep[i], i, marg):
-            d = math.sqrt(d2)
-            if d + abs(pm) > 0.0:
-                a, b, dep, s2 = plane_stress_return(c, hpar, mat_id[i], ep[i], pm, d, G3[i] / 3.0, Ey[i])
-                if b < 1.0:
-                    ep[i] += dep
-                    Mi[i] = b
-                    mt[i] = pm * (a - b) / (1.0 - b)
-                    sint_tr[i] = s2 / b
-                    szz_pl[i] = 0.0
-                    return
-        if Mi[i] != 1.0:
-            Mi[i] = 1.0
-        return
-    szz = s[i, 3] + nuzz[i] * ((sxx - s[i, 0]) + (syy - s[i, 1]))
-    if c >= 0:
-        si2 = 0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy * sxy
-        if _may_yield(si2, c, hpar, mat_id[i], ep[i], i, marg):
-            si = math.sqrt(si2)
-            M, dep = return_map(c, hpar, mat_id[i], ep[i], si, G3[i])
-            if M < 1.0:
-                m = (sxx + syy + szz) / 3.0
-                ep[i] += dep
-                Mi[i] = M
-                mt[i] = m
-                sint_tr[i] = si
-                szz_pl[i] = (szz - m) * M + m
+        if c >= 0 and _may_yield(pm * pm + 3.0 * d2, c, hpar, row, ep[i], i, marg):
+            if _return_plane_stress(i, pm, d2, c, hpar, row, ep, G3, Ey, Mi, mt, sint_tr, szz_pl):
                 return
+    else:
+        szz = s[i, 3] + nuzz[i] * ((sxx - s[i, 0]) + (syy - s[i, 1]))
+        if c >= 0:
+            si2 = 0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy * sxy
+            if _may_yield(si2, c, hpar, row, ep[i], i, marg):
+                if _return_plane_strain(i, sxx, syy, szz, si2, c, hpar, row, ep, G3, Mi, mt, sint_tr, szz_pl):
+                    return
     if Mi[i] != 1.0:
         Mi[i] = 1.0
 

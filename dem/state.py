@@ -23,7 +23,7 @@ class State:
     Mi: np.ndarray = None       # (N,) return coefficient M of the last step (1: elastic)
     mt: np.ndarray = None       # (N,) return centre (trial mean stress) of the last yielding step, Pa
     sint_tr: np.ndarray = None  # (N,) trial stress intensity of the last yielding step, Pa
-    szz_pl: np.ndarray = None   # (N,) returned sigma_zz of the last step, Pa
+    szz_pl: np.ndarray = None   # (N,) returned sigma_zz of the last yielding step, Pa
     E_free: np.ndarray = None   # (3,) servo strain of the periodic cell's stress-free components
     t: float = 0.0
     step: int = 0

@@ -4,6 +4,7 @@ limit pressure p_lim = (2/sqrt3) sigma_y ln(b/a)."""
 import math
 
 import numpy as np
+import pytest
 
 from dem.simulation import Simulation, SimulationError
 from scene import BoundaryCondition, LoadingProgramme, load_scene, material
@@ -84,3 +85,39 @@ def test_trial_skipping_is_exact():
     scale = np.abs(off.state.s).max()
     assert np.abs(on.state.s - off.state.s).max() < 1e-9 * scale
     assert np.abs(on.state.ep - off.state.ep).max() < 1e-9 * off.state.ep.max()
+
+
+@pytest.mark.parametrize("plane, nu_inc", [("strain", 0.3), ("strain", -0.9), ("stress", 0.45)])
+def test_trial_skip_bound_holds_step_by_step(plane, nu_inc):
+    """The bound behind the skipping (dem.plastic.skip_bounds) against the measured change of
+    every element's stress intensity per step: a random packing (dispersion 0.3) with a soft
+    disc of another Poisson's ratio in a steel plate, free, undamped, shaken by random
+    velocities. The bound is never exceeded; it is not loose by orders of magnitude either."""
+    from dem.plastic import skip_bounds
+    from scene import DemSettings, Disc, Physics, Rectangle, Region, Scene
+
+    hard = material("steel", rho=7800.0, E=200e9, nu=0.3, yield_stress=1e12)
+    soft = material("soft", rho=2000.0, E=2e9, nu=nu_inc, yield_stress=1e12)
+    sc = Scene(Rectangle(0, 0, 1.0, 1.0), (hard, soft), material="steel",
+               regions=(Region("disc", Disc((0.5, 0.5), 0.25), "soft"),), physics=Physics(plane=plane),
+               dem=DemSettings(packing="random", spacing=0.05, dispersion=0.3, damping="none"))
+    sim = Simulation(sc, kernel="serial")
+    rng = np.random.default_rng(1)
+    sim.state.v[:, :2] = 1e-3 * rng.standard_normal((sim.n, 2))
+    sim.state.vel[:, 2] = 1e-1 * rng.standard_normal(sim.n)
+    K, _ = skip_bounds(sim.model, sim.model.shear_scale)
+    kin, bst = sim.state.kin, sim.state.bst
+    sim.advance(1)
+    worst, mean_ratio = 0.0, []
+    for _ in range(200):
+        s0 = sim.intensity().copy()
+        U = np.max(np.abs(kin[:, 2]) + np.abs(kin[:, 3]))
+        T = np.max(np.abs(kin[:, 4]))
+        S = np.max(np.abs(bst[:, 1]) + np.abs(bst[:, 2]))
+        bound = K @ np.array([U, T, U * U, T * U, S * U])
+        sim.advance(1)
+        ratio = np.abs(sim.intensity() - s0) / bound
+        worst = max(worst, ratio.max())
+        mean_ratio.append(ratio.mean())
+    assert 0.0 < worst < 1.0
+    assert np.mean(mean_ratio) > 1e-3
