@@ -450,19 +450,23 @@ def _bond_loop(kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
     ax = 0.0
     ay = 0.0
     axy = 0.0
-    for b in range(nb):
+    # one pass more than there are bonds when plastic: the last flushes the remaining elements
+    for b in range(nb + 1 if plastic else nb):
         if plastic:
-            i = np.int64(bi[b])
-            if i != cur:
-                acc[cur, 0] += ax
-                acc[cur, 1] += ay
-                acc[cur, 2] += axy
+            i = np.int64(bi[b]) if b < nb else np.int64(n)
+            if i != cur or b == nb:
+                if nb > 0:
+                    acc[cur, 0] += ax
+                    acc[cur, 1] += ay
+                    acc[cur, 2] += axy
                 ax = 0.0
                 ay = 0.0
                 axy = 0.0
                 ny += _trials(e0, i, acc, tp)
                 e0 = i
                 cur = i
+            if b == nb:
+                break
         w, fs, ex, ey, fx, fy = _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
                                       track_work)
         work += w
@@ -480,12 +484,6 @@ def _bond_loop(kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
             acc[j, 0] += qj * pxx
             acc[j, 1] += qj * pyy
             acc[j, 2] += qj * pxy
-    if plastic:
-        if nb > 0:
-            acc[cur, 0] += ax
-            acc[cur, 1] += ay
-            acc[cur, 2] += axy
-        ny += _trials(e0, n, acc, tp)
     return work, fsum, ny
 
 

@@ -194,37 +194,23 @@ def _may_yield(seq2, code, P, row, ep, i, marg):
     return out
 
 
-@njit
-def _return_plane_stress(i, pm, d2, c, hpar, row, ep, G3, Ey, Mi, mt, sint_tr, szz_pl):
-    """Plane-stress return of element i (called only where it may yield: a function call, not
-    inlined, keeps the kernels small); True if it yields."""
+@njit(inline="always")
+def _return_plane_stress(pm, d2, c, hpar, row, ep, G, Ey):
+    """Plane-stress return of an element that may yield: (yields, M, m~, dep, s2)."""
     d = math.sqrt(d2)
     if d + abs(pm) > 0.0:
-        a, b, dep, s2 = plane_stress_return(c, hpar, row, ep[i], pm, d, G3[i] / 3.0, Ey[i])
+        a, b, dep, s2 = plane_stress_return(c, hpar, row, ep, pm, d, G, Ey)
         if b < 1.0:
-            ep[i] += dep
-            Mi[i] = b
-            mt[i] = pm * (a - b) / (1.0 - b)
-            sint_tr[i] = s2 / b
-            szz_pl[i] = 0.0
-            return True
-    return False
+            return True, b, pm * (a - b) / (1.0 - b), dep, s2
+    return False, 1.0, 0.0, 0.0, 0.0
 
 
-@njit
-def _return_plane_strain(i, sxx, syy, szz, si2, c, hpar, row, ep, G3, Mi, mt, sint_tr, szz_pl):
-    """Radial return of element i (plane strain, (22) for sigma_zz); True if it yields."""
+@njit(inline="always")
+def _return_plane_strain(si2, c, hpar, row, ep, G3):
+    """Radial return of a trial intensity sqrt(si2): (yields, M, dep, sigma_int)."""
     si = math.sqrt(si2)
-    M, dep = return_map(c, hpar, row, ep[i], si, G3[i])
-    if M < 1.0:
-        m = (sxx + syy + szz) / 3.0
-        ep[i] += dep
-        Mi[i] = M
-        mt[i] = m
-        sint_tr[i] = si
-        szz_pl[i] = (szz - m) * M + m
-        return True
-    return False
+    M, dep = return_map(c, hpar, row, ep, si, G3)
+    return M < 1.0, M, dep, si
 
 
 @njit(inline="always")
@@ -248,14 +234,27 @@ def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress
         ah = 0.5 * (sxx - syy)
         d2 = ah * ah + sxy * sxy
         if c >= 0 and _may_yield(pm * pm + 3.0 * d2, c, hpar, row, ep[i], i, marg):
-            if _return_plane_stress(i, pm, d2, c, hpar, row, ep, G3, Ey, Mi, mt, sint_tr, szz_pl):
+            y, b, mc, dep, s2 = _return_plane_stress(pm, d2, c, hpar, row, ep[i], G3[i] / 3.0, Ey[i])
+            if y:
+                ep[i] += dep
+                Mi[i] = b
+                mt[i] = mc
+                sint_tr[i] = s2 / b
+                szz_pl[i] = 0.0
                 return
     else:
         szz = s[i, 3] + nuzz[i] * ((sxx - s[i, 0]) + (syy - s[i, 1]))
         if c >= 0:
             si2 = 0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy * sxy
             if _may_yield(si2, c, hpar, row, ep[i], i, marg):
-                if _return_plane_strain(i, sxx, syy, szz, si2, c, hpar, row, ep, G3, Mi, mt, sint_tr, szz_pl):
+                y, M, dep, si = _return_plane_strain(si2, c, hpar, row, ep[i], G3[i])
+                if y:
+                    m = (sxx + syy + szz) / 3.0
+                    ep[i] += dep
+                    Mi[i] = M
+                    mt[i] = m
+                    sint_tr[i] = si
+                    szz_pl[i] = (szz - m) * M + m
                     return
     if Mi[i] != 1.0:
         Mi[i] = 1.0
