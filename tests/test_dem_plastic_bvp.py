@@ -119,5 +119,5 @@ def test_trial_skip_bound_holds_step_by_step(plane, nu_inc):
         ratio = np.abs(sim.intensity() - s0) / bound
         worst = max(worst, ratio.max())
         mean_ratio.append(ratio.mean())
-    assert 0.0 < worst < 1.0
-    assert np.mean(mean_ratio) > 1e-3
+    assert 0.0 < worst < 1.0            # measured: 0.077 / 0.082 / 0.087 (global maxima: ~12x safe)
+    assert np.mean(mean_ratio) > 1e-3   # measured: 0.0068 / 0.0054 / 0.0083
