@@ -355,6 +355,47 @@ def _finish_step(t, out, work, fsum, bad, unbal, ekin, vsxx, vsyy, vsxy, vszz, v
     return OK
 
 
+@njit(inline="always")
+def _skip_step(armed, smax, umax, tmax, gsum, kap, kmax, bst):
+    """Trial skipping (:func:`dem.plastic.skip_bounds`): add the coming step's terms (the last
+    step's largest increments ``umax``, ``tmax`` and bond-stress bound ``smax``) to the sums
+    since the last trial; returns (whether the trial must run, the bond-stress bound after the
+    step). ``smax < 0``: unknown (after corrections), taken from ``bst``."""
+    if not armed:
+        return True, smax
+    if smax < 0.0:
+        smax = 0.0
+        for b in range(bst.shape[0]):
+            smax = max(smax, abs(bst[b, 1]) + abs(bst[b, 2]))
+    gsum[0] += umax
+    gsum[1] += tmax
+    gsum[2] += umax * umax
+    gsum[3] += tmax * umax
+    gsum[4] += smax * umax
+    used = 0.0
+    for c in range(5):
+        used += kap[c] * gsum[c]
+    return not (used < 1.0), smax + kmax[0] * umax + kmax[1] * tmax
+
+
+@njit(inline="always")
+def _skip_arm(ny, marg, kskip, kap, gsum):
+    """After a step that ran the trial: restart the sums and, if no element yields, keep the
+    largest K_i / margin per term; returns whether the following steps may skip."""
+    gsum[:] = 0.0
+    if ny > 0:
+        return False
+    kap[:] = 0.0
+    for i in range(marg.shape[0]):
+        if marg[i] > 0.0:
+            inv = 1.0 / marg[i]
+            for c in range(5):
+                kap[c] = max(kap[c], kskip[i, c] * inv)
+        elif marg[i] == 0.0:  # on the yield surface
+            return False
+    return True
+
+
 @njit(parallel=True)
 def run_steps(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
               adj_ptr, adj_b, adj_nb, adj_f, adj_o, bi, bj, sh, bcon, periodic,
@@ -363,12 +404,13 @@ def run_steps(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
               prog_E, E_free, free_C, L0, H_prev,
               damp_local, damp_visc, max_step, stop_ratio,
               kin, vel, s, f, m_prev, dm, bst, bf, out,
-              plastic, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl):
+              plastic, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, kskip, kmax):
     """Advance ``nsteps`` steps from time ``t0`` with the three parallel passes (four in plastic
-    scenes: the trial pass of :mod:`dem.plastic` follows the bonds pass; the element pass
-    applies the matched correction while it gathers).
+    scenes: the trial pass of :mod:`dem.plastic` follows the bonds pass, except on steps where
+    the bound of :func:`dem.plastic.skip_bounds` proves that no element can yield; the element
+    pass applies the matched correction while it gathers).
 
-    Returns (status, number of bad elements, steps done). ``out`` receives [time,
+    Returns (status, number of bad elements, steps done, steps that ran the trial). ``out`` receives [time,
     unbalanced-force ratio, kinetic energy, internal work increment, Sxx, Syy, Sxy, Szz (volume
     averages)]. Stops early when ``stop_ratio > 0`` and the unbalanced-force ratio falls below it."""
     H = np.empty((2, 2))
@@ -383,34 +425,58 @@ def run_steps(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
     lag = lagged and many_body
     servo = free_C.max() > 0.0
     finish = False
+    n = Vinv.shape[0]
+    skip_ok = plastic and many_body and not lagged and not periodic and kskip.shape[0] == n
+    marg = np.zeros(n if skip_ok else 0)
+    kap = np.zeros(5)
+    gsum = np.zeros(5)
+    armed = False
+    smax = -1.0
+    umax = 0.0
+    tmax = 0.0
+    ntrial = 0
     for step in range(nsteps):
         f_now, f_next, f_mid = _step_cell(t, dt, prog_t, prog_f, prog_E, E_free, free_C, out, L0, H_prev, H,
                                               Hn, dH, A)
         prescribe(vel, p_elem, p_comp, p_val, p_kind, f_now, f_next, f_mid, dt)
         # energy and macro stress: on the last step, or every step for the servo / energy tracking
         diag = step == nsteps - 1 or servo or track_work or finish
+        ny = 0
+        full = plastic
+        if skip_ok and step > 0:  # (before the bonds pass: the bound starts from the bond stresses of now)
+            full, smax = _skip_step(armed, smax, umax, tmax, gsum, kap, kmax, bst)
         if many_body and not lagged:
             volumetric(kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, dm)
         wk, fsum = bonds(kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work)
         work += wk
-        ny = 0
-        if plastic:
+        if full:
             ny = trial(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi,
-                       mt, sint_tr, szz_pl)
+                       mt, sint_tr, szz_pl, marg)
+            ntrial += 1
+            if skip_ok:
+                armed = _skip_arm(ny, marg, kskip, kap, gsum)
+                if ny > 0:
+                    smax = -1.0
         # no element yields: the element pass needs no correction (the trial is the answer)
         r = elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lag, m_prev, dm, fext, f_now, inv_m,
                      inv_J, fixmask, damp_local, damp_visc, dt, A, periodic, kin, vel, s, f, max_step,
                      plastic and ny > 0, szz_pl, (adj_nb, Mi, mt, bcon, bst), diag)
+        if skip_ok:  # the increments the next step's bonds will see
+            umax = 0.0
+            tmax = 0.0
+            for i in prange(n):
+                umax = max(umax, abs(kin[i, 2]) + abs(kin[i, 3]))
+                tmax = max(tmax, abs(kin[i, 4]))
         t += dt
         st = _finish_step(t, out, work, fsum, r[0], r[1], r[2], r[3], r[4], r[5], r[6], vol,
                           stop_ratio, step, diag)
         if st != OK and st != -1:
-            return st, r[0], step + 1
+            return st, r[0], step + 1, ntrial
         if st == -1 or finish:
             if diag:  # converged (the reporting step after convergence ends the call too)
-                return OK, 0, step + 1
+                return OK, 0, step + 1, ntrial
             finish = True  # converged: one more step that also reports energy and macro stress
-    return OK, 0, nsteps
+    return OK, 0, nsteps, ntrial
 
 
 @njit(inline="always")
@@ -560,21 +626,8 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                     nxt[i] = 0.0
             fsum = 0.0
             full = plastic
-            if armed:
-                if smax < 0.0:  # the largest bond stress, after a step with corrections
-                    smax = 0.0
-                    for b in range(bi.shape[0]):
-                        smax = max(smax, abs(bst[b, 1]) + abs(bst[b, 2]))
-                gsum[0] += umax
-                gsum[1] += tmax
-                gsum[2] += umax * umax
-                gsum[3] += tmax * umax
-                gsum[4] += smax * umax
-                smax += kmax[0] * umax + kmax[1] * tmax
-                used = 0.0
-                for c in range(5):
-                    used += kap[c] * gsum[c]
-                full = not (used < 1.0)
+            if skip_ok and step > 0:
+                full, smax = _skip_step(armed, smax, umax, tmax, gsum, kap, kmax, bst)
             # the bond loop (and, in plastic scenes where an element may yield, the trial stress
             # and return map), compiled with the switches as constants in the common cases
             if periodic or track_work:
@@ -592,18 +645,8 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
             if full:
                 res[3] += 1
             if skip_ok and full:
-                gsum[:] = 0.0
-                armed = ny == 0
-                if armed:
-                    kap[:] = 0.0
-                    for i in range(n):
-                        if marg[i] > 0.0:
-                            inv = 1.0 / marg[i]
-                            for c in range(5):
-                                kap[c] = max(kap[c], kskip[i, c] * inv)
-                        elif marg[i] == 0.0:  # on the yield surface: no skipping
-                            armed = False
-                else:  # corrections change the bond stresses: S unknown
+                armed = _skip_arm(ny, marg, kskip, kap, gsum)
+                if ny > 0:  # corrections change the bond stresses: S unknown
                     smax = -1.0
             umax = 0.0
             tmax = 0.0

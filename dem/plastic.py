@@ -26,8 +26,7 @@ Newton-iterated coefficient of (22).
 
 Elements of an elastic material (no yield stress) keep M = 1.
 
-Skipping the trial where nothing can yield (one-thread kernel, stable mean-stress scheme, no
-periodic cell): the change of an element's trial stress intensity over a step is bounded by
+Skipping the trial where nothing can yield (stable mean-stress scheme, no periodic cell): the change of an element's trial stress intensity over a step is bounded by
 the step's largest displacement and rotation increments U = max(|du_x| + |du_y|) and
 Theta = max |dphi| and the largest bond stress S = max(|sigma| + |tau|),
 ``d sigma_int_i <= K_i . (U, Theta, U^2, Theta U, S U)`` with per-element constants from
@@ -262,11 +261,11 @@ def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress
 
 @njit(parallel=True)
 def trial(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt,
-          sint_tr, szz_pl):
+          sint_tr, szz_pl, marg):
     """The trial pass: the trial average stress of every element, gathered from the trial bond
-    forces, and its return map (:func:`trial_stress`). Returns how many elements yield."""
+    forces, and its return map (:func:`trial_stress`; ``marg``: margins, or empty). Returns how
+    many elements yield."""
     ny = 0
-    marg = np.empty(0)
     for i in prange(Vinv.shape[0]):
         _, _, _, sxx, syy, sxy = gather(i, adj_ptr, adj_b, adj_f, bf, Vinv, False, (adj_b, Mi, mt, bf, bf))
         trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr,

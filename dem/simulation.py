@@ -84,7 +84,7 @@ class Simulation:
         from .plastic import hardening_tables, skip_bounds
 
         self.hcode, self.hpar = hardening_tables(scene.materials)
-        # bound constants for skipping the trial where nothing can yield (one-thread kernel)
+        # bound constants for skipping the trial where nothing can yield
         self.trial_steps = 0  # steps that ran the plastic trial (the others provably had no yield)
         self.kskip, self.kmax = (skip_bounds(self.model, self.model.shear_scale) if self.plastic
                                  else (np.zeros((0, 5)), np.zeros(2)))
@@ -125,7 +125,7 @@ class Simulation:
         good = s.copy()
         serial = self.kernel == "serial" or (self.kernel == "auto" and numba.get_num_threads() == 1)
         run = kernels.run_steps_serial if serial else kernels.run_steps
-        extra = (m.adj_wrev, s.dm_ready, self.kskip, self.kmax) if serial else ()
+        extra = (m.adj_wrev, s.dm_ready, self.kskip, self.kmax) if serial else (self.kskip, self.kmax)
         r = run(
             int(nsteps), s.t, self.dt, self.prog_t, self.prog_f, m.lagged, m.many_body, track_work,
             m.adj_ptr, m.adj_b, m.adj_nb, m.adj_f, m.adj_o, m.packing.bi, m.packing.bj, m.sh, m.bcon,
@@ -138,7 +138,7 @@ class Simulation:
             s.sint_tr, s.szz_pl,
             *extra)
         status, nbad, done = r[0], r[1], r[2]
-        self.trial_steps += int(r[3]) if serial else int(done) * self.plastic
+        self.trial_steps += int(r[3])
         s.dm_ready = serial and m.many_body and not m.lagged
         s.t = float(self._out[0])
         s.step += int(done)

@@ -65,15 +65,16 @@ def test_hill_limit_pressure_bracketed_within_3_percent():
     assert u_hi > 3 * u_lo or "plastic collapse" in msg, res
 
 
-def test_trial_skipping_is_exact():
-    """The one-thread kernel skips the plastic trial on steps where the bound of dem.plastic
-    proves that no element can yield: a ramp through first yield (0.59 p_lim) to 0.8 p_lim gives
-    the same state to round-off with and without skipping, and most of the elastic part of the
-    ramp is skipped."""
+@pytest.mark.parametrize("kernel", ["serial", "parallel"])
+def test_trial_skipping_is_exact(kernel):
+    """The kernels skip the plastic trial on steps where the bound of dem.plastic proves that
+    no element can yield: a ramp through first yield (0.59 p_lim) to 0.8 p_lim gives the same
+    state with and without skipping (bit for bit, measured), and most of the elastic part of
+    the ramp is skipped."""
     sc, mat, plim, a, b = cylinder(0.8, spacing=0.04)
     sims = []
     for skip in (True, False):
-        sim = Simulation(sc, kernel="serial")
+        sim = Simulation(sc, kernel=kernel)
         if not skip:
             sim.kskip = np.zeros((0, 5))
         sim.run(settle=False)
