@@ -209,7 +209,7 @@ def _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
 @njit(parallel=True)
 def elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
              fext, load, inv_m, inv_J, fixmask, damp_local, damp_visc, dt, A, affine,
-             kin, vel, s, f, max_step, plastic, szz_pl, pl, diag):
+             kin, vel, s, f, max_step, plastic, szz_pl, pl, diag, incr):
     """Gather forces, moments and the average stress; integrate (leapfrog).
 
     ``bf[b]`` = [nx, ny, fx, fy] of bond b (from its i to its j; force on i), used with the
@@ -218,7 +218,8 @@ def elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
     omega, theta]. ``A`` is the affine remap of the periodic cell for this step (used when
     ``affine``): every position moves by ``A x`` in addition to ``dt v``. Returns (number of
     runaway or non-finite elements, unbalanced force |F|_1 over free DOFs, kinetic energy,
-    volume-weighted stress sums xx, yy, xy, zz)."""
+    volume-weighted stress sums xx, yy, xy, zz, and when ``incr`` the largest displacement and
+    rotation increments max(|dux| + |duy|), max |dtheta|)."""
     bad = 0
     unbal = 0.0
     ekin = 0.0
@@ -226,6 +227,8 @@ def elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
     vsyy = 0.0
     vsxy = 0.0
     vszz = 0.0
+    umax = 0.0
+    tmax = 0.0
     for i in prange(kin.shape[0]):
         r = _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm, fext, load, inv_m,
                      inv_J, fixmask, damp_local, damp_visc, dt, A, affine, kin, vel, s, f, max_step,
@@ -237,7 +240,10 @@ def elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
         vsyy += r[4]
         vsxy += r[5]
         vszz += r[6]
-    return bad, unbal, ekin, vsxx, vsyy, vsxy, vszz
+        if incr:
+            umax = max(umax, abs(kin[i, 2]) + abs(kin[i, 3]))
+            tmax = max(tmax, abs(kin[i, 4]))
+    return bad, unbal, ekin, vsxx, vsyy, vsxy, vszz, umax, tmax
 
 
 @njit
@@ -460,13 +466,9 @@ def run_steps(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
         # no element yields: the element pass needs no correction (the trial is the answer)
         r = elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lag, m_prev, dm, fext, f_now, inv_m,
                      inv_J, fixmask, damp_local, damp_visc, dt, A, periodic, kin, vel, s, f, max_step,
-                     plastic and ny > 0, szz_pl, (adj_nb, Mi, mt, bcon, bst), diag)
-        if skip_ok:  # the increments the next step's bonds will see
-            umax = 0.0
-            tmax = 0.0
-            for i in prange(n):
-                umax = max(umax, abs(kin[i, 2]) + abs(kin[i, 3]))
-                tmax = max(tmax, abs(kin[i, 4]))
+                     plastic and ny > 0, szz_pl, (adj_nb, Mi, mt, bcon, bst), diag, skip_ok)
+        umax = r[7]  # the increments the next step's bonds will see
+        tmax = r[8]
         t += dt
         st = _finish_step(t, out, work, fsum, r[0], r[1], r[2], r[3], r[4], r[5], r[6], vol,
                           stop_ratio, step, diag)

@@ -78,7 +78,7 @@ def test_kernels_match_numpy_reference(random_sim):
     K.elements(m.adj_ptr, m.adj_b, m.adj_f, bf, m.Vinv, m.nuzz, False, s.m_prev.copy(), dm.copy(),
                np.zeros((sim.n, 2)), 0.0, m.inv_m, m.inv_J, fixmask, 0.0, 0.0, sim.dt, np.zeros((2, 2)),
                False, kin, vel, st, f, 1.0, False, np.zeros(sim.n),
-               (m.adj_nb, s.Mi, s.mt, m.bcon, s.bst), True)
+               (m.adj_nb, s.Mi, s.mt, m.bcon, s.bst), True, False)
     scale = np.abs(F).max() + np.abs(f).max()
     assert np.allclose(f, F, atol=rtol * scale)
     ss = np.abs(stress).max()
