@@ -182,14 +182,40 @@ def _front(r, plastic, a, b, nbins=40):
     return float(edges[above[-1] + 1]) if len(above) else float(a)
 
 
+def _top_edge_curves(sc, T):
+    """Load-displacement of the loaded edge 'top' (its top row, y = bbox top): the FEM's
+    increments and the DEM's quasi-static ramp (sampled every 200 steps, then settled).
+    Returns (FEM result, FEM factors, FEM mean uy, simulation, DEM curve [(factor, uy)],
+    DEM settled, FEM wall s, DEM wall s)."""
+    import time
+
+    import fem
+    from dem.simulation import Simulation
+
+    t0 = time.perf_counter()
+    res = fem.solve(sc, keep_increments=True)
+    t_fem = time.perf_counter() - t0
+    top = np.flatnonzero(np.abs(res.nodes[:, 1] - sc.geometry.bbox[3]) < 1e-9)
+    fem_f = np.array([hh["factor"] for hh in res.history])
+    fem_u = np.array([np.asarray(u).reshape(-1, 2)[top, 1].mean() for u in res.u_history])
+    t0 = time.perf_counter()
+    sim = Simulation(sc)
+    el_top = np.flatnonzero(sim.bc.fext.any(axis=1))
+    curve = []
+    while sim.state.t < T:
+        sim.advance(200)
+        curve.append((sim.load_factor(sim.state.t - sim.dt), float(sim.displacement[el_top, 1].mean())))
+    settled = sim.settle()
+    curve.append((1.0, float(sim.displacement[el_top, 1].mean())))
+    return res, fem_f, fem_u, sim, np.array(curve), settled, t_fem, time.perf_counter() - t0
+
+
 def _plastic_hole(size):
     from pathlib import Path
 
     from scipy.spatial import cKDTree
 
-    import fem
     from coupling import surface_layers
-    from dem.simulation import Simulation
     from scene import BoundaryCondition, LoadingProgramme, load_scene, material
 
     base = load_scene(Path(__file__).resolve().parent / "scenes" / "kirsch.toml")
@@ -205,20 +231,8 @@ def _plastic_hole(size):
     sc = base.with_(materials=(mat,), bcs=bcs, loading=LoadingProgramme((0.0, T), (0.0, 1.0)),
                     dem=dict(spacing=d, damping="local", damping_coefficient=0.7, equilibrium_tol=1e-6),
                     fem=dict(mesh_size=h, order=2, increments=10))
-    res = fem.solve(sc, keep_increments=True)
+    res, fem_f, fem_u, sim, c, _, _, _ = _top_edge_curves(sc, T)
     nodes = res.nodes
-    top = np.flatnonzero(np.abs(nodes[:, 1] - base.geometry.bbox[3]) < 1e-9)
-    fem_f = np.array([hh["factor"] for hh in res.history])
-    fem_u = np.array([np.asarray(u).reshape(-1, 2)[top, 1].mean() for u in res.u_history])
-    sim = Simulation(sc)
-    el_top = np.flatnonzero(sim.bc.fext.any(axis=1))
-    curve = []
-    while sim.state.t < T:
-        sim.advance(200)
-        curve.append((sim.load_factor(sim.state.t - sim.dt), float(sim.displacement[el_top, 1].mean())))
-    sim.settle()
-    curve.append((1.0, float(sim.displacement[el_top, 1].mean())))
-    c = np.array(curve)
     dem_at = np.interp(fem_f, c[:, 0], c[:, 1])
     x = sim.packing.x
     _, k = cKDTree(nodes).query(x)
@@ -258,14 +272,11 @@ def _inclusion_materials():
 
 
 def _plastic_inclusion(size):
-    import time
     from dataclasses import replace
 
     from scipy.spatial import cKDTree
 
-    import fem
     from coupling import fem_to_dem, intensity, surface_layers
-    from dem.simulation import Simulation
     from scene import BoundaryCondition, LoadingProgramme
 
     from .cases import inclusion_scene
@@ -290,23 +301,7 @@ def _plastic_inclusion(size):
                     dem=dict(spacing=d, damping="local", damping_coefficient=0.7, equilibrium_tol=1e-6,
                              max_settle_time=2 * T),
                     fem=dict(mesh_size=h, order=2, increments=10))
-    t0 = time.perf_counter()
-    res = fem.solve(sc, keep_increments=True)
-    t_fem = time.perf_counter() - t0
-    top = np.flatnonzero(np.abs(res.nodes[:, 1] - L) < 1e-9)
-    fem_f = np.array([hh["factor"] for hh in res.history])
-    fem_u = np.array([np.asarray(u).reshape(-1, 2)[top, 1].mean() for u in res.u_history])
-    t0 = time.perf_counter()
-    sim = Simulation(sc)
-    el_top = np.flatnonzero(sim.bc.fext.any(axis=1))
-    curve = []
-    while sim.state.t < T:
-        sim.advance(200)
-        curve.append((sim.load_factor(sim.state.t - sim.dt), float(sim.displacement[el_top, 1].mean())))
-    settled = sim.settle()
-    curve.append((1.0, float(sim.displacement[el_top, 1].mean())))
-    t_dem = time.perf_counter() - t0
-    c = np.array(curve)
+    res, fem_f, fem_u, sim, c, settled, t_fem, t_dem = _top_edge_curves(sc, T)
     dem_at = np.interp(fem_f, c[:, 0], c[:, 1])
     x, A, ep = sim.packing.x, sim.packing.area, sim.state.ep
     r = np.hypot(x[:, 0], x[:, 1])

@@ -137,7 +137,7 @@ class Simulation:
             self.plastic, m.mat_id, self.hcode, self.hpar, self.G3, self.Ey, self.pstress, s.ep, s.Mi, s.mt,
             s.sint_tr, s.szz_pl,
             *extra)
-        status, nbad, done = r[0], r[1], r[2]
+        status, done = r[0], r[2]
         self.trial_steps += int(r[3])
         s.dm_ready = serial and m.many_body and not m.lagged
         s.t = float(self._out[0])
