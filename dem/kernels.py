@@ -432,7 +432,7 @@ def run_steps(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
     servo = free_C.max() > 0.0
     finish = False
     n = Vinv.shape[0]
-    skip_ok = plastic and many_body and not lagged and not periodic and kskip.shape[0] == n
+    skip_ok = plastic and kskip.shape[0] == n  # (empty kskip: the scene cannot skip)
     marg = np.zeros(n if skip_ok else 0)
     kap = np.zeros(5)
     gsum = np.zeros(5)
@@ -586,7 +586,7 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
     acc = np.zeros((n if plastic else 0, 3))
     # skipping the trial where nothing can yield (dem.plastic, skip_bounds): margins of the last
     # trial, the largest K_i / margin per term, and the bound's terms summed since that trial
-    skip_ok = plastic and many_body and not lagged and not periodic and kskip.shape[0] == n
+    skip_ok = plastic and kskip.shape[0] == n  # (empty kskip: the scene cannot skip)
     marg = np.zeros(n if skip_ok else 0)
     tp = (Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
     kap = np.zeros(5)

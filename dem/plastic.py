@@ -26,9 +26,10 @@ Newton-iterated coefficient of (22).
 
 Elements of an elastic material (no yield stress) keep M = 1.
 
-Skipping the trial where nothing can yield (stable mean-stress scheme, no periodic cell): the change of an element's trial stress intensity over a step is bounded by
-the step's largest displacement and rotation increments U = max(|du_x| + |du_y|) and
-Theta = max |dphi| and the largest bond stress S = max(|sigma| + |tau|),
+Skipping the trial where nothing can yield (stable mean-stress scheme, no periodic cell): the
+change of an element's trial stress intensity over a step is bounded by the step's largest
+displacement and rotation increments U = max(|du_x| + |du_y|) and Theta = max |dphi| and the
+largest bond stress S = max(|sigma| + |tau|),
 ``d sigma_int_i <= K_i . (U, Theta, U^2, Theta U, S U)`` with per-element constants from
 :func:`skip_bounds`. After a step in which no element yields, the kernel keeps the largest
 ratio of K_i to the margin ``sigma_y - sigma_int`` of each element, sums the right-hand side
@@ -226,8 +227,8 @@ def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress
     yield, inf for an elastic material)."""
     c = hcode[mat_id[i]]
     row = mat_id[i]
-    if marg.shape[0] > 0:
-        marg[i] = 0.0 if c >= 0 else np.inf
+    if c < 0 and marg.shape[0] > 0:  # (a plastic material's margin comes from _may_yield)
+        marg[i] = np.inf
     if pstress:
         pm = 0.5 * (sxx + syy)
         ah = 0.5 * (sxx - syy)

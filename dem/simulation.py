@@ -86,7 +86,9 @@ class Simulation:
         self.hcode, self.hpar = hardening_tables(scene.materials)
         # bound constants for skipping the trial where nothing can yield
         self.trial_steps = 0  # steps that ran the plastic trial (the others provably had no yield)
-        self.kskip, self.kmax = (skip_bounds(self.model, self.model.shear_scale) if self.plastic
+        m = self.model  # the bound holds for the stable scheme without a periodic cell
+        can_skip = self.plastic and m.many_body and not m.lagged and not m.periodic
+        self.kskip, self.kmax = (skip_bounds(m, m.shear_scale) if can_skip
                                  else (np.zeros((0, 5)), np.zeros(2)))
         self.G3 = 3.0 * np.array([m_.G for m_ in scene.materials])[self.model.mat_id]
         self.Ey = np.array([m_.E / (3.0 * (1.0 - m_.nu)) for m_ in scene.materials])[self.model.mat_id]
