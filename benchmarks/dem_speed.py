@@ -2,9 +2,11 @@
 
 Run: ``python -m benchmarks.dem_speed [--sizes 1e4 1e5 1e6] [--threads 1 2] [--json out.json]``.
 A bonded hex monolayer in a rectangle (no boundary conditions, small random velocities, no
-damping) is stepped; the first chunk (compilation, first touch) is not timed. Reports
-element-steps/s, bond-steps/s, memory per element (state + constants) and the fitted cost
-exponent of time per step ~ N^p. This is a script, not a test: timings are noisy.
+damping) is stepped; the first chunk (compilation, first touch) is not timed, then ``--repeats``
+chunks of the same number of steps are. Reports element-steps/s of the fastest chunk (as
+``timeit`` does: the machine is shared, and noise only ever adds time) and of the median one,
+bond-steps/s, memory per element (state + constants) and the fitted cost exponent of time per
+step ~ N^p (fastest chunks). This is a script, not a test: timings are noisy.
 """
 from __future__ import annotations
 
@@ -30,7 +32,7 @@ def bench_scene(n_target: int, mean_stress="stable", model="many-body", plastic=
                  dem=DemSettings(spacing=1.0, damping="none", mean_stress=mean_stress, model=model))
 
 
-def measure(n_target: int, threads: int, steps: int = 0, **kw) -> dict:
+def measure(n_target: int, threads: int, steps: int = 0, repeats: int = 5, **kw) -> dict:
     import numba
 
     from dem.simulation import Simulation
@@ -43,15 +45,19 @@ def measure(n_target: int, threads: int, steps: int = 0, **kw) -> dict:
         sim.state.v[:, 0] += 1e-8 / sim.dt * (sim.packing.x[:, 0] - sim.packing.x[:, 0].mean())
     sim.advance(2)  # compile / warm up
     steps = steps or max(20, int(2e7 / sim.n))
-    t0 = time.perf_counter()
-    sim.advance(steps)
-    wall = time.perf_counter() - t0
+    walls = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sim.advance(steps)
+        walls.append(time.perf_counter() - t0)
+    wall, med = min(walls), float(np.median(walls))
     nbytes = sum(a.nbytes for a in vars(sim.state).values() if isinstance(a, np.ndarray))
     nbytes += sum(a.nbytes for a in vars(sim.model).values() if isinstance(a, np.ndarray))
     nbytes += sum(a.nbytes for a in vars(sim.packing).values() if isinstance(a, np.ndarray))
     yielding = float(np.mean(sim.state.Mi < 1.0)) if sim.state.Mi is not None else 0.0
-    return dict(n=sim.n, bonds=sim.packing.n_bonds, threads=threads, steps=steps, wall_s=wall, yielding=yielding,
-                element_steps_per_s=sim.n * steps / wall, bond_steps_per_s=sim.packing.n_bonds * steps / wall,
+    return dict(n=sim.n, bonds=sim.packing.n_bonds, threads=threads, steps=steps, wall_s=wall, walls_s=walls,
+                yielding=yielding, element_steps_per_s=sim.n * steps / wall,
+                element_steps_per_s_median=sim.n * steps / med, bond_steps_per_s=sim.packing.n_bonds * steps / wall,
                 bytes_per_element=nbytes / sim.n)
 
 
@@ -64,17 +70,19 @@ def main(argv=None):
     ap.add_argument("--plastic", nargs="?", const="idle", default="off", choices=["off", "idle", "yielding"],
                     help="a material with a yield stress: never reached (idle, the default of a bare "
                          "--plastic) or reached by every element every step (yielding)")
+    ap.add_argument("--repeats", type=int, default=5, help="timed chunks per size and thread count")
     ap.add_argument("--json", default="")
     a = ap.parse_args(argv)
     rows = []
-    print(f"{'N':>9} {'bonds':>9} {'thr':>3} {'steps':>6} {'el-steps/s':>11} {'bond-steps/s':>12} {'B/elem':>7}"
-          f" {'yielding':>8}")
+    print(f"{'N':>9} {'bonds':>9} {'thr':>3} {'steps':>6} {'el-steps/s':>11} {'(median)':>10} {'bond-steps/s':>12}"
+          f" {'B/elem':>7} {'yielding':>8}")
     for n in a.sizes:
         for th in a.threads:
-            r = measure(int(n), th, mean_stress=a.mean_stress, model=a.model, plastic=a.plastic)
+            r = measure(int(n), th, repeats=a.repeats, mean_stress=a.mean_stress, model=a.model, plastic=a.plastic)
             rows.append(r)
             print(f"{r['n']:>9} {r['bonds']:>9} {th:>3} {r['steps']:>6} {r['element_steps_per_s']:>11.3e} "
-                  f"{r['bond_steps_per_s']:>12.3e} {r['bytes_per_element']:>7.0f} {r['yielding']:>8.1%}", flush=True)
+                  f"{r['element_steps_per_s_median']:>10.3e} {r['bond_steps_per_s']:>12.3e} "
+                  f"{r['bytes_per_element']:>7.0f} {r['yielding']:>8.1%}", flush=True)
     for th in a.threads:
         sel = [r for r in rows if r["threads"] == th]
         if len(sel) >= 2:

@@ -22,8 +22,10 @@ def gather(i, adj_ptr, adj_b, adj_f, bf, Vinv, plastic, pl):
     syy = 0.0
     sxy = 0.0
     Mii = Mi[i] if plastic else 1.0
-    for k in range(adj_ptr[i], adj_ptr[i + 1]):
-        b = adj_b[k]
+    iu = np.uint64(i)  # (unsigned indices: no negative-index wraparound code)
+    for ks in range(adj_ptr[iu], adj_ptr[iu + np.uint64(1)]):
+        k = np.uint64(ks)
+        b = np.uint64(adj_b[k])
         sg = adj_f[k, 0]
         q = adj_f[k, 1]
         ex = bf[b, 0]

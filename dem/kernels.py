@@ -21,6 +21,8 @@ In the pair-wise baseline ``hG = 1/E_n``, ``cG = 0`` and the shear law is scaled
 Passes are ``parallel=True`` even on one thread: numba then compiles the loop bodies as parallel
 regions with non-aliasing arrays, which measured 1.3-3.6x faster than the same loops compiled
 serially. Per-item helpers (``_vol``, ``_bond``, ``_element``) are inlined into the passes.
+The hot loops index with unsigned integers (``np.uint64``): numba then leaves out the code that
+wraps negative indices around (measured: the one-thread bond loop 25.1 -> 22.3 ns per element).
 """
 from __future__ import annotations
 
@@ -39,16 +41,18 @@ OK, NONFINITE, RUNAWAY = 0, 1, 2
 @njit(inline="always")
 def _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf):
     acc = 0.0
+    i = np.uint64(i)  # (unsigned indices: no wraparound code, see _pair)
     uxi = kin[i, 2]
     uyi = kin[i, 3]
-    for k in range(adj_ptr[i], adj_ptr[i + 1]):
-        j = adj_nb[k]
+    for ks in range(adj_ptr[i], adj_ptr[i + np.uint64(1)]):
+        k = np.uint64(ks)
+        j = np.uint64(adj_nb[k])
         ux = kin[j, 2] - uxi
         uy = kin[j, 3] - uyi
         if periodic:
             ux += dH[0, 0] * adj_o[k, 0] + dH[0, 1] * adj_o[k, 1]
             uy += dH[1, 0] * adj_o[k, 0] + dH[1, 1] * adj_o[k, 1]
-        b = adj_b[k]
+        b = np.uint64(adj_b[k])
         acc += adj_f[k, 2] * adj_f[k, 0] * (bf[b, 0] * ux + bf[b, 1] * uy)
     return acc
 
@@ -67,12 +71,21 @@ def volumetric(kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, dm):
 
 @njit(inline="always")
 def _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work):
-    i = bi[b]
-    j = bj[b]
-    dx = kin[j, 0] - kin[i, 0]
-    dy = kin[j, 1] - kin[i, 1]
-    ux = kin[j, 2] - kin[i, 2]
-    uy = kin[j, 3] - kin[i, 3]
+    b = np.uint64(b)  # (unsigned indices: no negative-index wraparound code, see _pair)
+    i = np.uint64(bi[b])
+    return _pair(b, np.uint64(bj[b]), kin[i, 0], kin[i, 1], kin[i, 2], kin[i, 3], kin[i, 4], dm[i], kin, sh, H, dH,
+                 periodic, bcon, dm, shear_scale, bst, bf, track_work)
+
+
+@njit(inline="always")
+def _pair(b, j, xi, yi, uxi, uyi, ti, dmi, kin, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work):
+    """The pair law of bond b = (i, j), given the i end's position, increments and dm; returns
+    (work increment, |f|_1, normal, force on i). ``b`` and ``j`` are unsigned (np.uint64): numba
+    then indexes without the code that wraps negative indices around (~10 % of this loop)."""
+    dx = kin[j, 0] - xi
+    dy = kin[j, 1] - yi
+    ux = kin[j, 2] - uxi
+    uy = kin[j, 3] - uyi
     if periodic:
         sxb = sh[b, 0]
         syb = sh[b, 1]
@@ -86,11 +99,11 @@ def _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, t
     ey = dy * rinv
     dr = r - bst[b, 0]
     # relative shear displacement with both rotations removed
-    ds = -ey * ux + ex * uy - kin[i, 4] * bcon[b, 3] - kin[j, 4] * bcon[b, 4]
+    ds = -ey * ux + ex * uy - ti * bcon[b, 3] - kin[j, 4] * bcon[b, 4]
     a = bcon[b, 0]
     s_old = bst[b, 1]
     t_old = bst[b, 2]
-    s_new = s_old + a * (dr + bcon[b, 1] * dm[i] + bcon[b, 2] * dm[j])
+    s_new = s_old + a * (dr + bcon[b, 1] * dmi + bcon[b, 2] * dm[j])
     t_new = t_old + shear_scale * a * ds
     bst[b, 0] = r
     bst[b, 1] = s_new
@@ -229,7 +242,8 @@ def elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
     vszz = 0.0
     umax = 0.0
     tmax = 0.0
-    for i in prange(kin.shape[0]):
+    for ie in prange(kin.shape[0]):
+        i = np.uint64(ie)
         r = _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm, fext, load, inv_m,
                      inv_J, fixmask, damp_local, damp_visc, dt, A, affine, kin, vel, s, f, max_step,
                      plastic, szz_pl, pl, diag)
@@ -482,76 +496,66 @@ def run_steps(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
 
 
 @njit(inline="always")
-def _trials(e0, e1, acc, tp):
-    """Return map (:func:`dem.plastic.trial_stress`) of elements e0..e1-1 from their summed trial
-    stress ``acc`` (before the 1/V), which is zeroed for the next step; returns how many yield."""
+def _trial_of(e, ax, ay, axy, acc, tp):
+    """Return map (:func:`dem.plastic.trial_stress`) of element e from its summed trial stress
+    (before the 1/V: the i-end sums ``ax, ay, axy`` plus ``acc[e]``, which is zeroed for the
+    next step); returns 1 if it yields."""
     Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg = tp
-    ny = 0
-    for e in range(e0, e1):
-        vi = Vinv[e]
-        trial_stress(e, acc[e, 0] * vi, acc[e, 1] * vi, acc[e, 2] * vi, nuzz, s, mat_id, hcode, hpar, G3, Ey,
-                     pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
-        acc[e, 0] = 0.0
-        acc[e, 1] = 0.0
-        acc[e, 2] = 0.0
-        if Mi[e] < 1.0:
-            ny += 1
-    return ny
+    vi = Vinv[e]
+    trial_stress(e, (acc[e, 0] + ax) * vi, (acc[e, 1] + ay) * vi, (acc[e, 2] + axy) * vi, nuzz, s, mat_id, hcode,
+                 hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
+    acc[e, 0] = 0.0
+    acc[e, 1] = 0.0
+    acc[e, 2] = 0.0
+    return 1 if Mi[e] < 1.0 else 0
 
 
 @njit(inline="always")
-def _bond_loop(kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work, plastic, acc, tp):
-    """The one-thread bond loop: (internal work, sum of |f|_1, number of yielding elements).
+def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work, plastic, acc, tp):
+    """The one-thread bond loop, element by element over the bonds it is the i of (``bptr``;
+    bonds sorted by i), the i end read once: (internal work, sum of |f|_1, number of yielding
+    elements).
 
     In plastic scenes it also sums each bond's share (q / V) n (x) f of the trial average stress
-    (5) into its elements (the i end in registers: bonds are sorted by i, and i < j) and runs an
-    element's return map as soon as its last bond is done: all bonds of element e have i <= e,
-    so e is complete once the loop passes to a bond with i > e. No second gather of the bond
-    forces, no separate trial loop."""
+    (5) into its elements (the i end in registers, the j end into ``acc``) and runs element e's
+    return map right after its bonds: all bonds of e have i <= e, so e is complete then. No
+    second gather of the bond forces, no separate trial loop."""
     work = 0.0
     fsum = 0.0
     ny = 0
-    nb = bi.shape[0]
-    n = acc.shape[0]
-    e0 = 0
-    cur = np.int64(bi[0]) if nb > 0 else np.int64(0)
-    ax = 0.0
-    ay = 0.0
-    axy = 0.0
-    # one pass more than there are bonds when plastic: the last flushes the remaining elements
-    for b in range(nb + 1 if plastic else nb):
+    for e in range(kin.shape[0]):
+        xi = kin[e, 0]
+        yi = kin[e, 1]
+        uxi = kin[e, 2]
+        uyi = kin[e, 3]
+        ti = kin[e, 4]
+        dmi = dm[e]
+        fe = 0.0
+        ax = 0.0
+        ay = 0.0
+        axy = 0.0
+        for bs in range(bptr[e], bptr[e + 1]):
+            b = np.uint64(bs)
+            j = np.uint64(bj[b])
+            w, fs, ex, ey, fx, fy = _pair(b, j, xi, yi, uxi, uyi, ti, dmi, kin, sh, H, dH, periodic, bcon, dm,
+                                          shear_scale, bst, bf, track_work)
+            work += w
+            fe += fs
+            if plastic:
+                pxx = ex * fx
+                pyy = ey * fy
+                pxy = 0.5 * (ex * fy + ey * fx)
+                qi = bcon[b, 3]
+                qj = bcon[b, 4]
+                ax += qi * pxx
+                ay += qi * pyy
+                axy += qi * pxy
+                acc[j, 0] += qj * pxx
+                acc[j, 1] += qj * pyy
+                acc[j, 2] += qj * pxy
+        fsum += fe
         if plastic:
-            i = np.int64(bi[b]) if b < nb else np.int64(n)
-            if i != cur or b == nb:
-                if nb > 0:
-                    acc[cur, 0] += ax
-                    acc[cur, 1] += ay
-                    acc[cur, 2] += axy
-                ax = 0.0
-                ay = 0.0
-                axy = 0.0
-                ny += _trials(e0, i, acc, tp)
-                e0 = i
-                cur = i
-            if b == nb:
-                break
-        w, fs, ex, ey, fx, fy = _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
-                                      track_work)
-        work += w
-        fsum += fs
-        if plastic:
-            pxx = ex * fx
-            pyy = ey * fy
-            pxy = 0.5 * (ex * fy + ey * fx)
-            qi = bcon[b, 3]
-            qj = bcon[b, 4]
-            ax += qi * pxx
-            ay += qi * pyy
-            axy += qi * pxy
-            j = bj[b]
-            acc[j, 0] += qj * pxx
-            acc[j, 1] += qj * pyy
-            acc[j, 2] += qj * pxy
+            ny += _trial_of(e, ax, ay, axy, acc, tp)
     return work, fsum, ny
 
 
@@ -563,7 +567,7 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                      prog_E, E_free, free_C, L0, H_prev,
                      damp_local, damp_visc, max_step, stop_ratio,
                      kin, vel, s, f, m_prev, dm, bst, bf, out,
-                     plastic, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, adj_wrev,
+                     plastic, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, adj_mid,
                      dm_ready, kskip, kmax):
     """``run_steps`` on one thread with the volumetric pass replaced by a scatter and, in plastic
     scenes, the trial pass fused into the bond loop (:func:`_bond_loop`) and skipped on steps
@@ -571,13 +575,14 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
     (non-periodic scenes, stable scheme; returns the number of steps that ran the trial as a
     fourth value).
 
-    As each element moves it adds its displacement increment to the next step's volumetric
-    term of its neighbours (``adj_wrev[k]``: weight of the reverse adjacency entry) and of itself;
-    serial code may scatter, and the data are in cache. ``dm`` leaves holding the next step's
-    term; ``dm_ready`` says it does on entry (otherwise the first step gathers, like
-    ``volumetric``), so that results do not depend on how a run is cut into calls. The loops run
-    inside a one-iteration ``prange`` so that numba compiles
-    them as a parallel region (non-aliasing arrays): as plain serial code they are ~3x slower.
+    As each element moves, each of its bonds whose other end has moved already (the element is
+    the bond's j, ``adj_ptr[i] .. adj_mid[i]-1``) adds its share of the next step's volumetric
+    term to both ends; serial code may scatter, and the data are in cache. ``dm`` leaves holding
+    the next step's term (``dm`` and ``nxt`` swap roles each step); ``dm_ready`` says it does on
+    entry (otherwise the first step gathers, like ``volumetric``), so that results do not depend
+    on how a run is cut into calls. The loops run inside a one-iteration ``prange`` so that numba
+    compiles them as a parallel region (non-aliasing arrays): as plain serial code they are ~3x
+    slower.
     Same model as ``run_steps``; the volumetric and trial-stress sums are taken in another order
     (round-off)."""
     res = np.zeros(4, dtype=np.int64)  # status, bad elements, steps done, steps with a trial
@@ -591,6 +596,8 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
     tp = (Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
     kap = np.zeros(5)
     gsum = np.zeros(5)
+    bptr = np.searchsorted(bi, np.arange(n + 1))  # bonds of element e as their i: bptr[e] .. bptr[e+1]-1
+    dm0 = dm
     for _c in prange(1):
         H = np.empty((2, 2))
         Hn = np.empty((2, 2))
@@ -612,6 +619,7 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
         umax = 0.0
         tmax = 0.0
         armed = False
+        swapped = False
         for step in range(nsteps):
             f_now, f_next, f_mid = _step_cell(t, dt, prog_t, prog_f, prog_E, E_free, free_C, out, L0, H_prev, H,
                                               Hn, dH, A)
@@ -620,12 +628,9 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                     dHn[a, c] = Hn[a, c] - H[a, c]
             prescribe(vel, p_elem, p_comp, p_val, p_kind, f_now, f_next, f_mid, dt)
             diag = step == nsteps - 1 or servo or track_work or finish
-            if stable:
-                if step == 0 and not dm_ready:
-                    for i in range(n):
-                        dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
+            if stable and step == 0 and not dm_ready:
                 for i in range(n):
-                    nxt[i] = 0.0
+                    dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
             fsum = 0.0
             full = plastic
             if skip_ok and step > 0:
@@ -633,14 +638,14 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
             # the bond loop (and, in plastic scenes where an element may yield, the trial stress
             # and return map), compiled with the switches as constants in the common cases
             if periodic or track_work:
-                w, fsum, ny = _bond_loop(kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
+                w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
                                          track_work, full, acc, tp)
                 work += w
             elif full:
-                _, fsum, ny = _bond_loop(kin, bi, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf,
+                _, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf,
                                          False, True, acc, tp)
             else:
-                _, fsum, ny = _bond_loop(kin, bi, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf,
+                _, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf,
                                          False, False, acc, tp)
             # no element yields: the element pass needs no correction (the trial is the answer)
             corr = plastic and ny > 0
@@ -659,7 +664,8 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
             vsyy = 0.0
             vsxy = 0.0
             vszz = 0.0
-            for i in range(n):
+            for ie in range(n):
+                i = np.uint64(ie)  # (unsigned: no wraparound code)
                 r = _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lag, m_prev, dm, fext, f_now,
                              inv_m, inv_J, fixmask, damp_local, damp_visc, dt, A, periodic, kin, vel, s, f,
                              max_step, corr, szz_pl, (adj_nb, Mi, mt, bcon, bst), diag)
@@ -674,22 +680,27 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                     umax = max(umax, abs(kin[i, 2]) + abs(kin[i, 3]))
                     tmax = max(tmax, abs(kin[i, 4]))
                 if stable:
+                    # the next step's volumetric term, once per bond at its j end (its i moved
+                    # earlier): both ends add w n . (du_j - du_i + dH_next s)
                     uxi = kin[i, 2]
                     uyi = kin[i, 3]
                     own = 0.0
-                    for k in range(adj_ptr[i], adj_ptr[i + 1]):
-                        b = adj_b[k]
-                        ndu = bf[b, 0] * uxi + bf[b, 1] * uyi
-                        wk = adj_f[k, 2] * adj_f[k, 0]
-                        own -= wk * ndu
-                        if periodic:
-                            own += wk * (bf[b, 0] * (dHn[0, 0] * adj_o[k, 0] + dHn[0, 1] * adj_o[k, 1])
-                                         + bf[b, 1] * (dHn[1, 0] * adj_o[k, 0] + dHn[1, 1] * adj_o[k, 1]))
-                        nxt[adj_nb[k]] += adj_wrev[k] * ndu
-                    nxt[i] += own
+                    for ks in range(adj_ptr[i], adj_mid[i]):
+                        k = np.uint64(ks)
+                        b = np.uint64(adj_b[k])
+                        o = np.uint64(adj_nb[k])
+                        px = uxi - kin[o, 2]
+                        py = uyi - kin[o, 3]
+                        if periodic:  # (adj_o: the image of the neighbour, here -s)
+                            px -= dHn[0, 0] * adj_o[k, 0] + dHn[0, 1] * adj_o[k, 1]
+                            py -= dHn[1, 0] * adj_o[k, 0] + dHn[1, 1] * adj_o[k, 1]
+                        proj = bf[b, 0] * px + bf[b, 1] * py
+                        own += adj_f[k, 2] * proj
+                        nxt[o] += adj_f[k, 3] * proj
+                    nxt[i] = own  # (its first write this step: later elements add to it)
             if stable:
-                for i in range(n):
-                    dm[i] = nxt[i]
+                dm, nxt = nxt, dm
+                swapped = not swapped
             t += dt
             st = _finish_step(t, out, work, fsum, bad, unbal, ekin, vsxx, vsyy, vsxy, vszz, vol,
                               stop_ratio, step, diag)
@@ -704,4 +715,6 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                     res[2] = step + 1
                     break
                 finish = True  # converged: one more step that also reports energy and macro stress
+        if swapped:  # (dm and nxt swapped an odd number of times)
+            dm0[:] = dm
     return res[0], res[1], res[2], res[3]

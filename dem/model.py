@@ -66,11 +66,12 @@ class Model:
     adj_ptr: np.ndarray       # (N+1,)
     adj_b: np.ndarray         # (2B,) int32 bond
     adj_nb: np.ndarray        # (2B,) int32 neighbour
-    adj_f: np.ndarray         # (2B, 3) float32: sign (+1: the element is the bond's i, -1: its j),
-                              #         q of the element, Keff q S_t / (V r0) (volumetric weight, Pa/m^2)
+    adj_mid: np.ndarray       # (N,) end of the element's entries as a bond's j (they come first:
+                              #       their bonds, sorted by i < j, precede those it is the i of)
+    adj_f: np.ndarray         # (2B, 4) float32: sign (+1: the element is the bond's i, -1: its j),
+                              #         q of the element, Keff q S_t / (V r0) (volumetric weight, Pa/m^2),
+                              #         the same weight of the neighbour (the bond seen from it)
     adj_o: np.ndarray         # (2B, 2) signed periodic image of the neighbour
-    adj_wrev: np.ndarray      # (2B,) sign x volumetric weight of the reverse entry (the same bond
-                              #       seen from the neighbour), for the one-thread scatter
     periodic: bool
     L0: np.ndarray            # (2, 2) periodic cell matrix (identity if not periodic)
     materials: tuple
@@ -152,18 +153,21 @@ def build_model(scene, packing: Packing) -> Model:
     owner_s = owner[order]
     r0 = np.linalg.norm(packing.bond_vectors(), axis=1)
     adj_wk = Keff[owner_s] * adj_q * St[adj_b] / (V[owner_s] * r0[adj_b])
-    adj_f = np.column_stack([adj_sg, adj_q, adj_wk]).astype(np.float32)
     slot = np.empty((nb, 2), dtype=np.int64)
     slot[adj_b, (adj_sg < 0).astype(np.int64)] = np.arange(2 * nb)
     rev = np.where(adj_sg > 0, slot[adj_b, 1], slot[adj_b, 0])
-    adj_wrev = adj_f[rev, 2].astype(np.float64) * adj_f[rev, 0]
+    adj_f = np.column_stack([adj_sg, adj_q, adj_wk, adj_wk[rev]]).astype(np.float32)
     bcon = np.column_stack([ainv, qi * cG[bi], qj * cG[bj], qi, qj, St]).astype(np.float32)
     adj_ptr = np.zeros(packing.n + 1, dtype=np.int64)
     np.cumsum(np.bincount(owner, minlength=packing.n), out=adj_ptr[1:])
+    adj_mid = adj_ptr[:-1] + np.bincount(bj, minlength=packing.n)
+    first = np.arange(2 * nb) < np.repeat(adj_mid, np.diff(adj_ptr))
+    if not np.array_equal(first, adj_sg < 0):  # (bonds sorted by i, with i < j: see Packing)
+        raise ValueError("Packing bonds must be sorted by (i, j) with i < j")
     periodic = packing.cell is not None
     L0 = np.diag(packing.cell).astype(float) if periodic else np.eye(2)
     c_ = np.ascontiguousarray
     return Model(packing, t, phys.plane, many_body, dem.mean_stress == "lagged", ids.astype(np.int32),
                  V, 1.0 / V, 1.0 / mass, 1.0 / J, c_(hG), c_(cG), c_(Keff), c_(nuzz), float(shear_scale),
-                 c_(bcon), c_(sh), adj_ptr, adj_b, adj_nb, c_(adj_f),
-                 c_(adj_o), adj_wrev, periodic, L0, mats)
+                 c_(bcon), c_(sh), adj_ptr, adj_b, adj_nb, adj_mid, c_(adj_f),
+                 c_(adj_o), periodic, L0, mats)

@@ -107,6 +107,24 @@ def test_volumetric_kernel_matches_reference(random_sim):
     assert np.allclose(dm, ref, rtol=1e-6, atol=1e-6 * np.abs(ref).max())
 
 
+def test_serial_volumetric_scatter_matches_gather(random_sim):
+    """The one-thread kernel leaves the next step's volumetric term in ``dm``, scattered once per
+    bond at its j end as the elements move; the gather of ``volumetric`` on the same state (this
+    step's increments, the last bonds pass's normals) gives the same term."""
+    sim = random_sim
+    sim.kernel = "serial"
+    try:
+        sim.advance(7)
+    finally:
+        sim.kernel = "auto"
+    m, s = sim.model, sim.state
+    assert s.dm_ready
+    ref = np.zeros(sim.n)
+    K.volumetric(s.kin, m.adj_ptr, m.adj_b, m.adj_nb, m.adj_f, m.adj_o, np.zeros((2, 2)), m.periodic, s.bf, ref)
+    assert np.abs(ref).max() > 0
+    assert np.allclose(s.dm, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
 def test_newtons_third_law_and_momentum(random_sim):
     """Bond forces are equal and opposite to round-off: total force vanishes and the linear
     momentum of a free periodic cell is conserved."""
