@@ -567,8 +567,8 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
                      prog_E, E_free, free_C, L0, H_prev,
                      damp_local, damp_visc, max_step, stop_ratio,
                      kin, vel, s, f, m_prev, dm, bst, bf, out,
-                     plastic, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, adj_mid,
-                     dm_ready, kskip, kmax):
+                     plastic, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, bptr,
+                     adj_mid, dm_ready, kskip, kmax):
     """``run_steps`` on one thread with the volumetric pass replaced by a scatter and, in plastic
     scenes, the trial pass fused into the bond loop (:func:`_bond_loop`) and skipped on steps
     where the bound of :func:`dem.plastic.skip_bounds` proves that no element can yield
@@ -596,7 +596,6 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
     tp = (Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
     kap = np.zeros(5)
     gsum = np.zeros(5)
-    bptr = np.searchsorted(bi, np.arange(n + 1))  # bonds of element e as their i: bptr[e] .. bptr[e+1]-1
     dm0 = dm
     for _c in prange(1):
         H = np.empty((2, 2))

@@ -66,6 +66,7 @@ class Model:
     adj_ptr: np.ndarray       # (N+1,)
     adj_b: np.ndarray         # (2B,) int32 bond
     adj_nb: np.ndarray        # (2B,) int32 neighbour
+    bond_ptr: np.ndarray      # (N+1,) bonds of element e as their i: bond_ptr[e] .. bond_ptr[e+1]-1
     adj_mid: np.ndarray       # (N,) end of the element's entries as a bond's j (they come first:
                               #       their bonds, sorted by i < j, precede those it is the i of)
     adj_f: np.ndarray         # (2B, 4) float32: sign (+1: the element is the bond's i, -1: its j),
@@ -161,6 +162,7 @@ def build_model(scene, packing: Packing) -> Model:
     adj_ptr = np.zeros(packing.n + 1, dtype=np.int64)
     np.cumsum(np.bincount(owner, minlength=packing.n), out=adj_ptr[1:])
     adj_mid = adj_ptr[:-1] + np.bincount(bj, minlength=packing.n)
+    bond_ptr = np.searchsorted(bi, np.arange(packing.n + 1))
     first = np.arange(2 * nb) < np.repeat(adj_mid, np.diff(adj_ptr))
     if not np.array_equal(first, adj_sg < 0):  # (bonds sorted by i, with i < j: see Packing)
         raise ValueError("Packing bonds must be sorted by (i, j) with i < j")
@@ -169,5 +171,5 @@ def build_model(scene, packing: Packing) -> Model:
     c_ = np.ascontiguousarray
     return Model(packing, t, phys.plane, many_body, dem.mean_stress == "lagged", ids.astype(np.int32),
                  V, 1.0 / V, 1.0 / mass, 1.0 / J, c_(hG), c_(cG), c_(Keff), c_(nuzz), float(shear_scale),
-                 c_(bcon), c_(sh), adj_ptr, adj_b, adj_nb, adj_mid, c_(adj_f),
+                 c_(bcon), c_(sh), adj_ptr, adj_b, adj_nb, bond_ptr, adj_mid, c_(adj_f),
                  c_(adj_o), periodic, L0, mats)

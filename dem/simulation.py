@@ -127,7 +127,7 @@ class Simulation:
         good = s.copy()
         serial = self.kernel == "serial" or (self.kernel == "auto" and numba.get_num_threads() == 1)
         run = kernels.run_steps_serial if serial else kernels.run_steps
-        extra = (m.adj_mid, s.dm_ready, self.kskip, self.kmax) if serial else (self.kskip, self.kmax)
+        extra = (m.bond_ptr, m.adj_mid, s.dm_ready, self.kskip, self.kmax) if serial else (self.kskip, self.kmax)
         r = run(
             int(nsteps), s.t, self.dt, self.prog_t, self.prog_f, m.lagged, m.many_body, track_work,
             m.adj_ptr, m.adj_b, m.adj_nb, m.adj_f, m.adj_o, m.packing.bi, m.packing.bj, m.sh, m.bcon,
