@@ -163,8 +163,10 @@ def build_model(scene, packing: Packing) -> Model:
     np.cumsum(np.bincount(owner, minlength=packing.n), out=adj_ptr[1:])
     adj_mid = adj_ptr[:-1] + np.bincount(bj, minlength=packing.n)
     bond_ptr = np.searchsorted(bi, np.arange(packing.n + 1))
+    # the one-thread kernel needs bonds sorted by i with i < j (as Packing builds them): each
+    # element's entries as a bond's j then come first
     first = np.arange(2 * nb) < np.repeat(adj_mid, np.diff(adj_ptr))
-    if not np.array_equal(first, adj_sg < 0):  # (bonds sorted by i, with i < j: see Packing)
+    if np.any(np.diff(bi) < 0) or np.any(bi >= bj) or not np.array_equal(first, adj_sg < 0):
         raise ValueError("Packing bonds must be sorted by (i, j) with i < j")
     periodic = packing.cell is not None
     L0 = np.diag(packing.cell).astype(float) if periodic else np.eye(2)

@@ -165,3 +165,23 @@ def test_serial_and_parallel_steps_agree(mean_stress):
     assert np.allclose(a.kin[:, :2], b.kin[:, :2], rtol=0, atol=1e-12)
     assert np.allclose(a.bst[:, 1:], b.bst[:, 1:], rtol=1e-9, atol=1e-9 * np.abs(b.bst[:, 1:]).max())
     assert np.allclose(a.s, b.s, rtol=1e-9, atol=1e-9 * np.abs(b.s).max())
+
+
+def test_model_refuses_unsorted_bonds():
+    """The one-thread kernel relies on bonds sorted by (i, j) with i < j; a hand-made Packing
+    that breaks the order is refused when the model is built, not stepped wrongly."""
+    from dataclasses import replace
+
+    from dem.model import build_model
+    from dem.packing import lattice_packing
+
+    sc = periodic_scene(material(rho=1.0, E=1.0, nu=0.3), "strain", (0, 0, 0), n_cells=4)
+    p = lattice_packing(sc.geometry, "hex", sc.dem.spacing)
+    build_model(sc, p)  # as built: sorted
+    o = np.arange(p.n_bonds)[::-1]
+    bad = replace(p, bi=p.bi[o], bj=p.bj[o], S=p.S[o], qi=p.qi[o], qj=p.qj[o], shift=p.shift[o])
+    with pytest.raises(ValueError, match="sorted by"):
+        build_model(sc, bad)
+    swapped = replace(p, bi=p.bj, bj=p.bi, qi=p.qj, qj=p.qi, shift=-p.shift)
+    with pytest.raises(ValueError, match="sorted by"):
+        build_model(sc, swapped)
