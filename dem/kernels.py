@@ -630,7 +630,6 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
             if stable and step == 0 and not dm_ready:
                 for i in range(n):
                     dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
-            fsum = 0.0
             full = plastic
             if skip_ok and step > 0:
                 full, smax = _skip_step(armed, smax, umax, tmax, gsum, kap, kmax, bst)
@@ -650,10 +649,10 @@ def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_wo
             corr = plastic and ny > 0
             if full:
                 res[3] += 1
-            if skip_ok and full:
-                armed = _skip_arm(ny, marg, kskip, kap, gsum)
-                if ny > 0:  # corrections change the bond stresses: S unknown
-                    smax = -1.0
+                if skip_ok:
+                    armed = _skip_arm(ny, marg, kskip, kap, gsum)
+                    if ny > 0:  # corrections change the bond stresses: S unknown
+                        smax = -1.0
             umax = 0.0
             tmax = 0.0
             bad = 0
