@@ -104,17 +104,20 @@ def hardening_eval(code, P, row, ep):
     if code == HARDENING_LINEAR:
         return P[row, 0] + P[row, 1] * ep, P[row, 1]
     if code == HARDENING_POWER:
-        e = max(ep, 1e-14)
+        # the value at ep itself (sigma_y(0) = yield stress); only the slope, infinite at 0 for
+        # m < 1, is taken at max(ep, 1e-12), as scene.material.PowerHardening.slope does
         a, k, m = P[row, 0], P[row, 1], P[row, 2]
-        return a + k * e ** m, k * m * e ** (m - 1.0)
+        es = max(ep, 1e-12)
+        return a + k * max(ep, 0.0) ** m, k * m * es ** (m - 1.0)
     if code == HARDENING_VOCE:
         s0, sinf, beta, h = P[row, 0], P[row, 1], P[row, 2], P[row, 3]
         ex = math.exp(-beta * ep)
         return s0 + (sinf - s0) * (1.0 - ex) + h * ep, (sinf - s0) * beta * ex + h
-    # HARDENING_TABLE: P[row] = [n, ep_0..ep_{n-1}, sy_0..sy_{n-1}], last slope extrapolated
+    # HARDENING_TABLE: P[row] = [n, ep_0..ep_{n-1}, sy_0..sy_{n-1}], last slope extrapolated; at a
+    # breakpoint the slope of the segment that starts there (as TableHardening.slope)
     n = int(P[row, 0])
     k = 0
-    while k < n - 2 and ep > P[row, 1 + k + 1]:
+    while k < n - 2 and ep >= P[row, 1 + k + 1]:
         k += 1
     e0 = P[row, 1 + k]
     e1 = P[row, 1 + k + 1]

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from .output import VtuWriter, write_summary_json
-from .simulation import Simulation, SimulationError, _progress
+from .progress import Progress
+from .simulation import Simulation, SimulationError
 from .state import State
 
 CHUNK = 2000
@@ -30,7 +31,7 @@ class CheckpointError(ValueError):
 
 def _meta(sim, phase, settle_t0):
     return dict(scene=sim.scene.name, n=sim.n, n_bonds=sim.packing.n_bonds, dt=sim.dt,
-                phase=phase, settle_t0=settle_t0, out=sim._out, history=sim.history.as_array(),
+                phase=phase, settle_t0=settle_t0, out=sim.report, history=sim.history.as_array(),
                 prog_t=sim.prog_t, prog_f=sim.prog_f, prog_E=sim.prog_E)
 
 
@@ -59,7 +60,7 @@ def load_checkpoint(sim, path) -> dict:
         raise CheckpointError(f"checkpoint {str(path)!r} has arrays of the wrong shape for this scene")
     sim.state = state
     if "out" in meta:
-        sim._out[:] = meta["out"]
+        sim.report[:] = meta["out"]
     if "history" in meta and np.size(meta["history"]):
         sim.history.rows = [list(r) for r in np.atleast_2d(meta["history"])]
     if "prog_t" in meta:
@@ -91,7 +92,7 @@ def run_scene(scene, out_dir, progress=True, resume=None, until=None, chunk=CHUN
     settle = d.settle and until is None
     ck = d.checkpoint_interval
     dt = sim.dt
-    bar = _progress(progress, t_end)
+    bar = Progress(progress, t_end)
 
     def _out_index(t):
         """Number of output times k * output_interval reached by time t (within dt/2)."""

@@ -20,6 +20,7 @@ from . import kernels
 from .boundary import build_boundary
 from .model import build_model
 from .packing import make_packing
+from .progress import Progress
 from .state import State
 
 
@@ -188,7 +189,7 @@ class Simulation:
         d = self.scene.dem
         t_end = self.scene.loading.duration if until is None else until
         settle = d.settle if settle is None else settle
-        bar = _progress(progress, t_end)
+        bar = Progress(progress, t_end)
         next_out = self.state.t + (d.output_interval or math.inf)
         next_ckpt = self.state.step + (d.checkpoint_interval or 10 ** 18)
         if writer:
@@ -252,6 +253,13 @@ class Simulation:
         self.prog_t = t_all
 
     # ------------------------------------------------------------------ results
+    @property
+    def report(self) -> np.ndarray:
+        """The last step's report, written in place by the kernels: [time, unbalanced-force
+        ratio, kinetic energy, internal work increment of the last call, Sxx, Syy, Sxy, Szz
+        (volume averages)]. Checkpoints save and restore it."""
+        return self._out
+
     @property
     def unbalanced_ratio(self):
         return float(self._out[1])
@@ -318,29 +326,3 @@ def _mixed_control(scene, free):
                 if pname not in free and p != c:
                     out[c, p] = -C[c, p] / C[c, c]
     return out
-
-
-class _progress:
-    """A tqdm bar over simulated time (silent unless asked)."""
-
-    def __init__(self, enabled, total):
-        self.bar = None
-        if enabled:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=total, unit="s(sim)", unit_scale=True, leave=False,
-                            bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}] {postfix}")
-        self.last = 0.0
-
-    def update(self, t):
-        if self.bar is not None:
-            self.bar.update(t - self.last)
-            self.last = t
-
-    def note(self, text):
-        if self.bar is not None:
-            self.bar.set_postfix_str(text)
-
-    def close(self):
-        if self.bar is not None:
-            self.bar.close()
