@@ -173,13 +173,35 @@ def fem_rows(res, scene):
 
 # --------------------------------------------------------------------------- commands
 def cmd_run(a) -> int:
+    """``demfem run``: 0 finished (and, for the DEM, converged within the yield condition), 1 the
+    run failed (blow-up, no equilibrium, plastic collapse, FEM non-convergence), 2 bad input (scene,
+    output folder, memory estimate, checkpoint), 128 + signal number when interrupted (130 Ctrl-C,
+    143 SIGTERM; the DEM writes a checkpoint to resume from, the FEM its last converged increment)."""
     import time
+
+    from dem.output import OutputDirError, prepare_out_dir
 
     scene = load_scene_with(a.scene, a.set)
     out = Path(a.out)
+    if a.resume and a.solver != "dem":
+        return _error("--resume applies to --solver dem only", EXIT_USAGE)
+    from scene.constraints import check_supported
+
+    check_supported(scene)  # SceneError (exit 2): a rigid-body motion the loads drive
+    if a.solver == "dem":
+        from dem.memory import check_memory
+    else:
+        from fem.memory import check_memory
+    check_memory(scene)     # SceneError (exit 2): the estimate exceeds the available memory
+    if a.resume and not Path(a.resume).is_file():
+        return _error(f"checkpoint {a.resume!r} does not exist", EXIT_USAGE)
+    try:
+        prepare_out_dir(out, resume=bool(a.resume))
+    except OutputDirError as e:
+        return _error(str(e), EXIT_USAGE)
     t0 = time.perf_counter()
     if a.solver == "dem":
-        from dem.run import CheckpointError, run_scene
+        from dem.run import CheckpointError, EquilibriumError, RunInterrupted, run_scene
         from dem.simulation import SimulationError
 
         try:
@@ -188,23 +210,52 @@ def cmd_run(a) -> int:
             return _error(str(e), EXIT_USAGE)
         except NotImplementedError as e:
             return _error(f"the DEM cannot run scene {scene.name!r}: {e}", EXIT_USAGE)
+        except RunInterrupted as e:
+            return _error(f"{e}; resume with: demfem run {a.scene} --out {a.out} --resume {e.checkpoint}"
+                          + "".join(f" --set {x}" for x in a.set), e.exit_code)
+        except EquilibriumError as e:
+            return _error(f"DEM run of {scene.name!r} failed: {e} (results so far in {out})", EXIT_FAIL)
         except SimulationError as e:
             return _error(f"{e} (last good state: {out / 'last_good.npz'})", EXIT_FAIL)
+        except MemoryError:
+            return _error(f"out of memory running scene {scene.name!r} with the DEM; use a larger dem.spacing",
+                          EXIT_USAGE)
         print(f"DEM run of {scene.name!r} finished; output in {out}")
         _table(dem_rows(sim, time.perf_counter() - t0))
         return EXIT_OK
-    if a.resume:
-        return _error("--resume applies to --solver dem only", EXIT_USAGE)
     try:
         fem = importlib.import_module("fem")
         run = getattr(fem, "run")
     except (ImportError, AttributeError) as e:
         return _error(f"the FEM solver is not available (fem.run: {e})", EXIT_USAGE)
     FemError = getattr(fem, "FemError", None) or RuntimeError
+    from fem.solver import FemInterrupted
+
+    got = []
+
+    def _term(signum, frame):  # SIGTERM ends the FEM like Ctrl-C: its last converged increment is kept
+        got.append(signum)
+        raise KeyboardInterrupt
+
+    import signal
+
+    old = signal.signal(signal.SIGTERM, _term)
     try:
         res = run(scene, out)
+    except FemInterrupted as e:
+        code = 128 + (got[0] if got else signal.SIGINT)
+        return _error(f"FEM run of {scene.name!r} {e}; written to {out}", code)
+    except KeyboardInterrupt:
+        code = 128 + (got[0] if got else signal.SIGINT)
+        return _error(f"FEM run of {scene.name!r} interrupted before the first converged increment; nothing "
+                      "written", code)
     except FemError as e:
         return _error(f"FEM run failed: {e}", EXIT_FAIL)
+    except MemoryError:
+        return _error(f"out of memory running scene {scene.name!r} with the FEM; use a larger fem.mesh_size",
+                      EXIT_USAGE)
+    finally:
+        signal.signal(signal.SIGTERM, old)
     print(f"FEM run of {scene.name!r} finished; output in {out}")
     _table(fem_rows(res, scene))
     return EXIT_OK
@@ -212,10 +263,14 @@ def cmd_run(a) -> int:
 
 def cmd_check(a) -> int:
     scene = load_scene_with(a.scene, a.set)
+    from dem.memory import describe as dem_memory
+    from fem.memory import describe as fem_memory
+    from scene.constraints import check_supported
+
+    unloaded = check_supported(scene)  # SceneError (exit 2) for a rigid-body motion the loads drive
     g = scene.geometry
     x0, y0, x1, y1 = g.bbox
     d = scene.dem.spacing or scene.length_scale / 40.0
-    cell = {"hex": math.sqrt(3) / 2 * d * d, "square": d * d}.get(scene.dem.packing, math.sqrt(3) / 2 * d * d)
     rows = [("scene", scene.name), ("geometry", f"{g.kind}, bbox [{x0:g}, {y0:g}] - [{x1:g}, {y1:g}] m, "
                                                 f"area {g.area:.6g} m^2"),
             ("parts", ", ".join(g.parts) or "(periodic cell)")]
@@ -229,11 +284,14 @@ def cmd_check(a) -> int:
     for k, bc in enumerate(scene.bcs):
         vals = ", ".join(f"{kk}={v:g}" for kk, v in bc.values.items())
         rows.append((f"bc[{k}]", f"{bc.part}: {bc.kind}" + (f" ({vals})" if vals else "")))
+    rows.append(("rigid-body modes", "none (held)" if not unloaded else
+                 f"{', '.join(unloaded)} free, not driven by the loads (warning: any unbalanced load moves the body)"))
     rows.append(("loading", f"{len(scene.loading.times) - 1} segments, duration {scene.loading.duration:g} s, "
                             f"final factor {scene.loading.factors[-1]:g}"))
     rows.append(("physics", f"plane {scene.physics.plane}, thickness {scene.physics.thickness:g} m, "
                             f"plastic {scene.plastic}"))
-    rows.append(("dem", f"{scene.dem.packing} packing, spacing {d:g} m, ~{int(round(g.area / cell))} elements"))
+    rows.append(("dem", f"{scene.dem.packing} packing, spacing {d:g} m, {dem_memory(scene)}"))
+    rows.append(("fem", f"P{scene.fem.order}, {fem_memory(scene)}"))
     c_p = max(math.sqrt(m.p_wave_modulus(scene.physics.plane) / m.rho) for m in scene.materials)
     L = max(x1 - x0, y1 - y0)
     rows.append(("wave transits", f"{scene.loading.duration * c_p / L:.3g} over the loading (c_p {c_p:.4g} m/s)"))
@@ -325,6 +383,11 @@ def main(argv=None) -> int:
         return _error(str(e), EXIT_USAGE)
     except KeyboardInterrupt:
         return _error("interrupted", 130)
+    except MemoryError:
+        return _error("out of memory: make the problem smaller (a larger dem.spacing or fem.mesh_size)", EXIT_USAGE)
+    except OSError as e:  # e.g. the output folder vanished or the disk filled during a run
+        where = f" ({e.filename})" if getattr(e, "filename", None) else ""
+        return _error(f"{e.strerror or e}{where}", EXIT_FAIL)
 
 
 if __name__ == "__main__":

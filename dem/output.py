@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 POINT_FIELDS = ("displacement", "velocity", "sxx", "syy", "sxy", "szz", "mean_stress", "intensity",
-                "radius", "material_id", "rotation")
+                "radius", "material_id", "rotation", "equivalent_plastic_strain", "return_coefficient")
 
 
 def atomic_write(path, write, mode="wb"):
@@ -65,6 +65,10 @@ def frame_data(sim) -> dict:
         "radius": 0.5 * np.asarray(sim.packing.d, float),
         "material_id": np.asarray(sim.model.mat_id, np.int32),
         "rotation": np.asarray(sim.state.rotation, float).copy(),
+        # plasticity: equivalent plastic strain and the return coefficient M of the last step
+        # (1: elastic; zeros and ones for elastic scenes)
+        "equivalent_plastic_strain": np.asarray(sim.state.ep, float).copy(),
+        "return_coefficient": np.asarray(sim.state.Mi, float).copy(),
     }
 
 
@@ -164,11 +168,22 @@ def support_parts(sim) -> list:
     return sorted({bc.part for bc in sim.scene.bcs if bc.kind in SUPPORT_KINDS and bc.part in sim.bc.parts})
 
 
-def summary(sim, wall_time=None) -> dict:
-    """A dict of the run's final results (JSON-ready)."""
+def summary(sim, wall_time=None, verdict=None) -> dict:
+    """A dict of the run's final results (JSON-ready). ``verdict`` (from :func:`dem.run.run_scene`):
+    ``finished``, ``converged``, ``equilibrium_tol``, ``failure`` (message or None), the yield check;
+    without it ``converged`` is whether the last unbalanced-force ratio is within
+    ``dem.equilibrium_tol``."""
     bc_parts = support_parts(sim)
     S = sim.macro_stress()
+    tol = sim.scene.dem.equilibrium_tol
+    v = dict(finished=True, converged=bool(sim.unbalanced_ratio <= tol), equilibrium_tol=tol, failure=None)
+    v.update(verdict or {})
+    ep = np.asarray(sim.state.ep, float)
     return _jsonable({
+        "converged": v.pop("converged"),
+        "finished": v.pop("finished"),
+        "failure": v.pop("failure"),
+        "equilibrium_tol": v.pop("equilibrium_tol"),
         "scene": sim.scene.name,
         "t": float(sim.state.t),
         "steps": int(sim.state.step),
@@ -182,13 +197,97 @@ def summary(sim, wall_time=None) -> dict:
         "unbalanced_ratio": sim.unbalanced_ratio,
         "max_intensity": float(np.max(sim.intensity())) if sim.n else 0.0,
         "max_displacement": float(np.max(np.hypot(*sim.displacement.T))) if sim.n else 0.0,
+        "max_equivalent_plastic_strain": float(np.max(ep)) if sim.n else 0.0,
+        "n_plastic": int(np.sum(ep > 0.0)),
+        **v,
         "wall_time": wall_time,
         "history": {"columns": list(sim.history.columns), "rows": sim.history.as_array()},
     })
 
 
-def write_summary_json(sim, path, wall_time=None) -> dict:
+def write_summary_json(sim, path, wall_time=None, verdict=None) -> dict:
     """Write :func:`summary` to ``path`` (JSON, atomically); return the dict."""
-    d = summary(sim, wall_time)
+    d = summary(sim, wall_time, verdict)
     atomic_write_text(path, json.dumps(d, indent=1))
     return d
+
+
+# ----------------------------------------------------------------------------- output folders
+class OutputDirError(ValueError):
+    """An output folder that cannot be used (the CLI prints it as one line, exit code 2)."""
+
+
+# what demfem writes into an output folder (DEM and FEM); a fresh run removes these first
+OUTPUT_PATTERNS = ("dem_*.vtu", "dem.pvd", "summary.json", "checkpoint.npz", "last_good.npz", "fem.vtu",
+                   "fem_*", "history.json", "history.csv")
+# temporaries of the atomic writes (".NAME.XXXX.tmp", "tmpXXXX.npz.tmp"), left behind by a kill
+TEMP_PATTERNS = (".*.tmp", "tmp*.tmp")
+_VIRTUAL = ("/proc", "/sys", "/dev")
+
+
+def prepare_out_dir(path, resume=False) -> Path:
+    """Check that ``path`` can hold a run's output, create it, and remove what an earlier demfem
+    run left there (frames, index, summary, checkpoints, FEM files, leftover temporaries; with
+    ``resume`` only the temporaries). Raises :class:`OutputDirError` naming the problem; nothing
+    is created when the folder is unusable."""
+    p = Path(path)
+    full = Path(os.path.abspath(p))
+    real = Path(os.path.realpath(full))
+    for v in _VIRTUAL:
+        if real == Path(v) or Path(v) in real.parents:
+            raise OutputDirError(f"output folder {str(p)!r} is under {v}, a virtual file system; choose a folder "
+                                 "on disk")
+    if p.exists() and not p.is_dir():
+        raise OutputDirError(f"output folder {str(p)!r} is an existing file, not a folder; choose another --out")
+    anc = full
+    while not anc.exists():
+        anc = anc.parent
+    if not anc.is_dir():
+        raise OutputDirError(f"output folder {str(p)!r} cannot be created: {str(anc)!r} is a file, not a folder")
+    if not _writable(anc):
+        what = "is read-only" if anc == full else f"cannot be created: {str(anc)!r} is read-only"
+        raise OutputDirError(f"output folder {str(p)!r} {what}; choose a writable --out")
+    try:
+        full.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputDirError(f"output folder {str(p)!r} cannot be created: {e.strerror or e}") from None
+    clean_outputs(full, temporaries_only=resume)
+    return full
+
+
+def _writable(d: Path) -> bool:
+    """Whether files can be created in ``d``: permission bits (the owner's write bit counts even for
+    root, who is not stopped by them) and a probe file that is removed again."""
+    import stat
+
+    try:
+        st = d.stat()
+    except OSError:
+        return False
+    if not os.access(d, os.W_OK | os.X_OK):
+        return False
+    if st.st_uid == os.geteuid() and not st.st_mode & stat.S_IWUSR:
+        return False
+    try:
+        fd, tmp = tempfile.mkstemp(dir=d, prefix=".demfem-probe.", suffix=".tmp")
+    except OSError:
+        return False
+    os.close(fd)
+    os.unlink(tmp)
+    return True
+
+
+def clean_outputs(out_dir, temporaries_only=False) -> list:
+    """Remove files an earlier demfem run wrote in ``out_dir`` (see ``OUTPUT_PATTERNS``) and leftover
+    temporaries; only plain files, nothing else. Returns the removed names."""
+    out = Path(out_dir)
+    if not out.is_dir():
+        return []
+    pats = TEMP_PATTERNS if temporaries_only else TEMP_PATTERNS + OUTPUT_PATTERNS
+    gone = []
+    for pat in pats:
+        for f in sorted(out.glob(pat)):
+            if f.is_file() and not f.is_symlink():
+                f.unlink()
+                gone.append(f.name)
+    return gone

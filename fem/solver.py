@@ -7,6 +7,13 @@ relative residual ``|R_free| / max(|f_ext|, |f_int|)`` is below ``newton_rtol`` 
 residual below ``newton_atol``, or the displacement correction is below ``newton_rtol |u|`` with a
 small residual). A diverging or stagnating increment is halved, up to ``max_cuts`` times; when
 that fails a :class:`FemError` names the cause and carries the last converged state.
+
+A KeyboardInterrupt (Ctrl-C; the CLI turns SIGTERM into one too) during incremental loading
+raises :class:`FemInterrupted`, a :class:`FemError` whose ``result`` is the last converged
+increment (``converged = False``, ``message`` saying where it stopped), which :func:`fem.run`
+writes out like any failed increment. Before meshing, :func:`solve` refuses a scene whose
+boundary conditions leave a loaded rigid-body motion free (:mod:`scene.constraints`) or whose
+mesh would not fit in memory (:mod:`fem.memory`), both as :class:`scene.SceneError`.
 """
 from __future__ import annotations
 
@@ -20,6 +27,10 @@ from .errors import FemError
 from .linsolve import solve_linear
 from .mesh import build_mesh
 from .plasticity import State, make_law
+
+
+class FemInterrupted(FemError):
+    """The incremental solve was interrupted; ``result`` is the last converged increment."""
 
 
 def _say(progress, msg):
@@ -181,6 +192,30 @@ def solve_plastic_scene(scene, pb, progress=False, keep_increments=False, path=N
     u_hist = [u.copy()] if keep_increments else None
     s_hist = [sig.copy()] if keep_increments else None
     targets = _targets(scene) if path is None else [(t, None) for t in path.targets(s.increments)]
+    box = dict(u=u, st=st, sig=sig, hist=hist, t=t_cur, f=f_cur, u_hist=u_hist, s_hist=s_hist)
+    try:
+        _increments(scene, pb, law, s, nel, nqp, targets, path, progress, keep_increments, box)
+    except KeyboardInterrupt:
+        res = make_result(scene, pb, box["u"], box["sig"], box["st"].ep.reshape(nel, nqp), box["hist"],
+                          converged=False)
+        msg = (f"interrupted; the last converged increment (load factor {box['f']:.6g}, t = {box['t']:.6g}, "
+               f"{len(box['hist']) - 1} increments) is kept")
+        res.message = msg
+        raise FemInterrupted(msg, result=res) from None
+    u, st, sig = box["u"], box["st"], box["sig"]
+    res = make_result(scene, pb, u, sig, st.ep.reshape(nel, nqp), hist)
+    res.u_history = u_hist
+    res.stress_history = s_hist
+    return res
+
+
+def _increments(scene, pb, law, s, nel, nqp, targets, path, progress, keep_increments, box):
+    """The increment loop of :func:`solve_plastic_scene`; the converged state is kept in ``box``."""
+    from .result import make_result
+
+    u, st, sig, hist = box["u"], box["st"], box["sig"], box["hist"]
+    t_cur, f_cur = box["t"], box["f"]
+    u_hist, s_hist = box["u_hist"], box["s_hist"]
     for (t_tgt, f_tgt) in targets:
         cuts, dt = 0, t_tgt - t_cur
         while t_cur < t_tgt - 1e-14 * max(1.0, abs(t_tgt)):
@@ -209,12 +244,20 @@ def solve_plastic_scene(scene, pb, progress=False, keep_increments=False, path=N
             hist.append(dict(step=len(hist), time=float(tn), factor=fn, iterations=len(log) - 1,   # solves
                              residuals=log, reactions=reactions(pb, R), max_ep=float(st.ep.max(initial=0.0)),
                              cuts=cuts))
+            box.update(u=u, st=st, sig=sig, t=t_cur, f=f_cur)  # one statement: the box stays consistent
             _say(progress, f"step {len(hist) - 1}: t = {tn:.6g}, factor = {fn:.6g}, "
                            f"{len(log) - 1} iterations, residual ratios {['%.2e' % v for v in log]}")
-    res = make_result(scene, pb, u, sig, st.ep.reshape(nel, nqp), hist)
-    res.u_history = u_hist
-    res.stress_history = s_hist
-    return res
+
+
+def _preflight(scene, mesh=None):
+    """Refuse a scene with a loaded rigid-body mode, or (when meshing) one too large for memory."""
+    from scene.constraints import check_supported
+
+    from .memory import check_memory
+
+    check_supported(scene)
+    if mesh is None:
+        check_memory(scene)
 
 
 def solve_path(scene, times, histories, mesh=None, progress=False, keep_increments=False):
@@ -222,6 +265,7 @@ def solve_path(scene, times, histories, mesh=None, progress=False, keep_incremen
     displacement components, e.g. ``{("right", "ux"): [...], ("top", "uy"): [...]}`` at ``times``
     (see :class:`DirichletPath`); elastic and plastic scenes alike, ``scene.fem.increments``
     increments per segment. ``mesh``: a :class:`fem.mesh.FemMesh` to use instead of meshing."""
+    _preflight(scene, mesh)
     fm = build_mesh(scene) if mesh is None else mesh
     pb = build_problem(scene, fm)
     return solve_plastic_scene(scene, pb, progress, keep_increments, DirichletPath(pb, times, histories))
@@ -232,6 +276,7 @@ def solve(scene, progress=False, keep_increments=False, mesh=None):
     vector and the quadrature-point stress of every converged increment (plastic scenes) in
     ``result.u_history`` and ``result.stress_history``. ``mesh``: a :class:`fem.mesh.FemMesh`
     (e.g. from :func:`fem.mesh.from_triangles`) to use instead of meshing the scene."""
+    _preflight(scene, mesh)
     fm = build_mesh(scene) if mesh is None else mesh
     pb = build_problem(scene, fm)
     _say(progress, f"mesh: {fm.n_elements} elements, {pb.ndofs} DOFs (P{scene.fem.order}, "
