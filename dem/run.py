@@ -349,7 +349,7 @@ def _no_equilibrium_message(sim, info) -> str:
     if sim.scene.plastic and yielding and growth > COLLAPSE_GROWTH:
         return (f"no equilibrium under the held load: plastic collapse - the displacement keeps growing (max |u| "
                 f"{u0:.4g} m at the end of the loading, {u1:.4g} m after {t_held:.4g} s of holding, "
-                f"+{100 * growth:.3g} % over the last half) with {yielding} of {sim.n} elements yielding: the load "
+                f"+{100 * growth:.3g} % over the second half of the window) with {yielding} of {sim.n} elements yielding: the load "
                 f"exceeds what the body can carry (unbalanced-force ratio {ratio:.3g}, tolerance {tol:.3g})")
     return (f"no equilibrium: the unbalanced-force ratio is {ratio:.3g} after {t_held:.4g} s of settling, above "
             f"dem.equilibrium_tol = {tol:.3g}; raise dem.max_settle_time (the settling window) and resume from "
@@ -372,20 +372,24 @@ def _settle(sim, t0, n_next, after_chunk, bar):
     sim._extend_programme(t_stop)
     bar.extend(t_stop)
     info = dict(u_start=_umax(sim), u_mid=None, u_end=None, t_held=0.0)
-    t_mid = t0 + 0.5 * max_time
+    samples = [(sim.state.t, info["u_start"])]  # max |u| after every chunk of the window
+
+    def _done(ok):
+        t_end = sim.state.t
+        info.update(u_end=_umax(sim), t_held=t_end - t0)
+        # the sample nearest the middle of the window so far (the start when there is only one)
+        t_half = 0.5 * (samples[0][0] + t_end)
+        info["u_mid"] = min(samples[:-1] or samples, key=lambda p: abs(p[0] - t_half))[1]
+        return ok, info
+
     while sim.state.t < t_stop:
         left = max(1, int(math.ceil((t_stop - sim.state.t) / sim.dt)))
         n = n_next(left)
         done = sim.advance(n, stop_ratio=tol)
+        samples.append((sim.state.t, _umax(sim)))
         bar.update(sim.state.t)
         bar.note(f"settling: ratio {sim.unbalanced_ratio:.2e}")
-        if info["u_mid"] is None and sim.state.t >= t_mid:
-            info["u_mid"] = _umax(sim)
         if done < n or sim.unbalanced_ratio < tol:  # stopped early: the ratio fell below tol
-            info.update(u_end=_umax(sim), t_held=sim.state.t - t0)
-            return True, info
+            return _done(True)
         after_chunk()
-    info.update(u_end=_umax(sim), t_held=sim.state.t - t0)
-    if info["u_mid"] is None:
-        info["u_mid"] = info["u_start"]
-    return False, info
+    return _done(False)

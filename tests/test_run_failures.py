@@ -347,3 +347,48 @@ def test_progress_never_runs_past_its_total(capsys):
         assert bar.bar.n == pytest.approx(2.5)
         bar.close()
     assert "clamping" not in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- plastic collapse
+PERFECT = {"yield_stress": 0.5e6, "hardening": {"kind": "perfect"}}
+
+
+def test_bar_above_its_limit_load_collapses(tmp_path):
+    """A perfectly plastic bar, fixed at the bottom, under a 1 MPa traction on top: with a 0.5 MPa
+    yield stress it cannot carry the load (the displacement keeps growing under the held load);
+    with 2 MPa it settles, inside the yield surface."""
+    sc = small(mat=PERFECT, dem={"max_settle_time": 1e-3})
+    with pytest.raises(EquilibriumError, match=r"plastic collapse - the displacement keeps growing .* elements "
+                                               r"yielding: the load exceeds what the body can carry"):
+        run_scene(sc, tmp_path / "a", progress=False)
+    s = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert s["converged"] is False and "plastic collapse" in s["failure"] and s["n_yielding"] > 0
+    sim = run_scene(small(mat={"yield_stress": 2e6, "hardening": {"kind": "perfect"}}), tmp_path / "b",
+                    progress=False)
+    s = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert s["converged"] is True and s["max_yield_excess"] <= 1e-6 and sim.unbalanced_ratio < 1e-4
+
+
+HILL = dict(
+    mat={"name": "al", "rho": 2700.0, "E": 70e9, "nu": 0.3, "yield_stress": 250e6, "hardening": {"kind": "perfect"}},
+    geometry={"kind": "annulus", "center": [0.0, 0.0], "inner_radius": 0.5, "outer_radius": 1.0, "theta": [0.0, 90.0]},
+    programme=[["ramp", 0.0339, 1.0]], dem={"spacing": 0.05, "equilibrium_tol": 1e-5})
+
+
+def hill_dict(p_over_plim):
+    plim = 2 / math.sqrt(3) * 250e6 * math.log(2.0)  # Hill's limit pressure, b/a = 2
+    bc = [{"part": "inner", "kind": "pressure", "p": p_over_plim * plim},
+          {"part": "start", "kind": "displacement", "uy": 0.0}, {"part": "end", "kind": "displacement", "ux": 0.0}]
+    return scene_dict(bc=bc, **HILL)
+
+
+def test_cli_hill_cylinder_above_the_limit_fails(tmp_path, capsys):
+    """The thick cylinder of finding 2 at 1.5 p_lim (coarse: spacing 0.05 m) exits 1 naming the
+    plastic collapse; at 0.8 p_lim it exits 0 with every element inside the yield surface."""
+    f = to_toml(hill_dict(1.5), tmp_path / "hi.toml")
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "hi"), "--no-progress"]) == 1
+    one_line(capsys.readouterr().err, "plastic collapse")
+    f = to_toml(hill_dict(0.8), tmp_path / "lo.toml")
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "lo"), "--no-progress"]) == 0
+    s = json.loads((tmp_path / "lo" / "summary.json").read_text())
+    assert s["converged"] is True and s["n_plastic"] > 0 and s["max_yield_excess"] <= 1e-6
