@@ -195,11 +195,32 @@ def cmd_run(a) -> int:
     check_memory(scene)     # SceneError (exit 2): the estimate exceeds the available memory
     if a.resume and not Path(a.resume).is_file():
         return _error(f"checkpoint {a.resume!r} does not exist", EXIT_USAGE)
+    existed = out.exists()
     try:
         prepare_out_dir(out, resume=bool(a.resume))
     except OutputDirError as e:
         return _error(str(e), EXIT_USAGE)
-    t0 = time.perf_counter()
+    try:
+        rc = _run_in(a, scene, out, time.perf_counter())
+    except BaseException:
+        _drop_if_empty(out, existed)
+        raise
+    if rc == EXIT_USAGE:  # refused before anything was written: leave no empty folder behind
+        _drop_if_empty(out, existed)
+    return rc
+
+
+def _drop_if_empty(out, existed):
+    try:
+        if not existed and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+    except OSError:
+        pass
+
+
+def _run_in(a, scene, out, t0) -> int:
+    import time
+
     if a.solver == "dem":
         from dem.run import CheckpointError, EquilibriumError, RunInterrupted, run_scene
         from dem.simulation import SimulationError

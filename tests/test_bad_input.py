@@ -5,6 +5,8 @@ import copy
 import math
 import re
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -334,14 +336,156 @@ def test_scene_malformed_tables(text, key, tmp_path):
     assert e.value.path.startswith(key)
 
 
-def test_cli_dem_plastic_not_available(tmp_path, capsys):
-    d = variant(**{"materials[0].yield_stress": 1e8})
+def test_cli_dem_fracture_not_available(tmp_path, capsys):
+    """Bond breaking is not implemented in the DEM: one line naming it, exit 2, no output folder."""
+    d = variant(**{"physics": {"fracture": True}})
     f = tmp_path / "s.toml"
     f.write_text(to_toml(d))
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert_one_line_error(capsys.readouterr().err, "fracture")
+    assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------------------- output folders (finding 4)
+def _files(root):
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*"))
+
+
+def _ro_folder(tmp_path):
+    d = tmp_path / "ro"
+    d.mkdir()
+    d.chmod(0o555)
+    return d
+
+
+OUT_CASES = [
+    ("existing_file", lambda t: (t / "afile").write_text("x") and t / "afile", "is an existing file, not a folder"),
+    ("parent_is_file", lambda t: (t / "afile").write_text("x") and t / "afile" / "sub", "is a file, not a folder"),
+    ("read_only_folder", _ro_folder, "is read-only"),
+    ("under_read_only_folder", lambda t: _ro_folder(t) / "sub", "is read-only"),
+    ("under_proc", lambda t: Path("/proc/demfem-out"), "under /proc, a virtual file system"),
+    ("proc_itself", lambda t: Path("/proc/self"), "under /proc"),
+]
+
+
+@pytest.mark.parametrize("solver", ["dem", "fem"])
+@pytest.mark.parametrize("make, needle", [c[1:] for c in OUT_CASES], ids=[c[0] for c in OUT_CASES])
+def test_cli_bad_output_folder(make, needle, solver, tmp_path, capsys):
+    work = tmp_path / "w"
+    work.mkdir()
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(BASE))
+    out = make(work)
+    before = _files(work)
     try:
-        Simulation(scene_from_dict(d))
-    except NotImplementedError:
-        assert cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
-        assert_one_line_error(capsys.readouterr().err, "not implemented")
-    else:
-        pytest.skip("the DEM runs plastic scenes now")
+        rc = cli.main(["run", str(f), "--solver", solver, "--out", str(out), "--no-progress"])
+    finally:
+        for p in work.rglob("*"):
+            if p.is_dir():
+                p.chmod(0o755)
+    assert rc == 2
+    assert_one_line_error(capsys.readouterr().err, str(out), needle)
+    assert _files(work) == before  # nothing created, nothing half-written
+
+
+def test_cli_output_folder_that_is_fine(tmp_path, capsys):
+    """The check fed a good folder (nested, not yet existing) runs."""
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(BASE))
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "a" / "b"), "--no-progress"]) == 0
+    assert (tmp_path / "a" / "b" / "summary.json").is_file()
+
+
+# --------------------------------------------------------------------------- memory (finding 4)
+def test_cli_dem_spacing_too_fine(tmp_path, capsys):
+    """dem.spacing = 1e-5 (a 86 GiB allocation in the issue): refused at once, naming the setting."""
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(variant(**{"dem.spacing": 1e-5})))
+    for cmd in (["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"],):
+        assert cli.main(cmd) == 2
+        assert_one_line_error(capsys.readouterr().err, "dem.spacing", "GiB", "available")
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_ten_million_elements_on_a_small_machine(tmp_path, capsys, monkeypatch):
+    """About 1e7 elements (a MemoryError after 74 s of set-up in the issue, on a machine with less
+    memory): refused before the set-up when the estimate exceeds what is available (8 GiB here)."""
+    import dem.memory
+
+    monkeypatch.setattr(dem.memory, "available_bytes", lambda: 8 * 1024 ** 3)
+    d = math.sqrt(0.02 / (math.sqrt(3) / 2 * 1e7))  # spacing for 1e7 hex elements on the 0.02 m^2 plate
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(variant(**{"dem.spacing": d})))
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert_one_line_error(capsys.readouterr().err, "dem.spacing", "~10000000 elements", "8 GiB available")
+    assert cli.main(["check", str(f)]) == 0
+    assert "~10000000 elements, ~13.5 GiB of 8 GiB available" in capsys.readouterr().out
+
+
+def test_cli_memory_error_is_one_line(tmp_path, capsys, monkeypatch):
+    """Should the estimate be wrong, a MemoryError in the set-up is still one line (exit 2)."""
+    import dem.run
+
+    def boom(*a, **k):
+        raise MemoryError
+
+    monkeypatch.setattr(dem.run, "Simulation", boom)
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(BASE))
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert_one_line_error(capsys.readouterr().err, "out of memory", "dem.spacing")
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_fem_mesh_too_fine(tmp_path, capsys):
+    """A FEM mesh_size = 3e-4 (minutes at 9 GB in the issue, on examples/uniaxial.toml's 0.5 m^2):
+    refused at once, naming fem.mesh_size and the estimate."""
+    d = variant(**{"geometry.x1": 0.5, "geometry.y1": 1.0})
+    d["fem"] = {"mesh_size": 3e-4}
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(d))
+    assert cli.main(["run", str(f), "--solver", "fem", "--out", str(tmp_path / "o")]) == 2
+    assert_one_line_error(capsys.readouterr().err, "fem.mesh_size", "DOFs", "GiB")
+    assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------------------- failing runs (finding 2)
+def test_cli_no_equilibrium_exit_1(tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(variant(**{"dem.max_settle_time": 1e-5})))
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 1
+    assert_one_line_error(capsys.readouterr().err, "no equilibrium", "unbalanced-force ratio")
+    import json
+
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["converged"] is False and s["unbalanced_ratio"] > s["equilibrium_tol"]
+
+
+@pytest.mark.parametrize("solver", ["dem", "fem"])
+def test_cli_unsupported_body(solver, tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(variant(bc=[{"part": "top", "kind": "pressure", "p": 1e6}])))
+    assert cli.main(["run", str(f), "--solver", solver, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert_one_line_error(capsys.readouterr().err, "rigid-body motion", "x translation, y translation, rotation")
+    assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------------------- stale outputs (finding 8)
+@pytest.mark.parametrize("solver", ["dem", "fem"])
+def test_cli_rerun_leaves_no_stale_output(solver, tmp_path, capsys):
+    """A run into a folder used before: the earlier run's frames, summary, checkpoints and leftover
+    temporaries are removed first (files demfem did not write stay)."""
+    out = tmp_path / "o"
+    out.mkdir()
+    for name in ("dem_00099.vtu", "summary.json", "last_good.npz", "checkpoint.npz", ".dem.pvd.k3j.tmp",
+                 "fem.vtu", "history.json", "keep.txt"):
+        (out / name).write_text("stale")
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(BASE))
+    assert cli.main(["run", str(f), "--solver", solver, "--out", str(out), "--no-progress"]) == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert "keep.txt" in names and "dem_00099.vtu" not in names and "last_good.npz" not in names
+    assert not [n for n in names if n.endswith(".tmp")]
+    for n in names:
+        if n != "keep.txt":
+            assert (out / n).read_bytes() != b"stale", n
