@@ -255,7 +255,10 @@ def _preflight(scene, mesh=None):
 
     from .memory import check_memory
 
-    check_supported(scene)
+    # a scene with no prescribed displacement at all is left to build_problem's own FemError ("the
+    # scene constrains no displacement"); the CLI refuses it (exit 2) before calling the FEM
+    if any(bc.kind in ("fixed", "displacement") for bc in scene.bcs):
+        check_supported(scene)
     if mesh is None:
         check_memory(scene)
 

@@ -137,8 +137,14 @@ def test_solvers_refuse_unsupported_body(tmp_path):
     sc = scene_from_dict(FREE)
     with pytest.raises(SceneError, match="rigid-body motion"):
         run_scene(sc, tmp_path / "d", progress=False)
-    with pytest.raises(SceneError, match="rigid-body motion"):
+    with pytest.raises(fem.FemError, match="constrains no displacement"):  # FEM's own message
         fem.solve(sc)
+    # a roller (uy = 0) and a horizontal traction: x translation driven
+    sc = small(bc=[ROLLER_Y, {"part": "top", "kind": "traction", "tx": 1e6}])
+    with pytest.raises(SceneError, match=r"rigid-body motion free \(x translation\)"):
+        fem.solve(sc)
+    with pytest.raises(SceneError, match=r"rigid-body motion free \(x translation\)"):
+        run_scene(sc, tmp_path / "e", progress=False)
 
 
 def test_check_reports_unloaded_mode(tmp_path, capsys):
