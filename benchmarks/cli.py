@@ -8,8 +8,14 @@
     demfem report DIR
     demfem check SCENE.toml [--set KEY=VALUE ...]
 
-Exit codes: 0 success, 1 a run failed (SimulationError, FemError), 2 usage or input error
-(bad arguments, a bad scene file: ``error: <message>`` on stderr, no traceback).
+Exit codes: 0 success, 1 a run failed (SimulationError, FemError; a DEM run that reaches no
+equilibrium, collapses plastically or ends outside the yield surface), 2 usage or input error
+(bad arguments, a bad scene file, a rigid-body motion the loads drive, an output folder that
+cannot be used, a memory estimate above the available memory: ``error: <message>`` on stderr,
+one line, no traceback), 130 / 143 interrupted by SIGINT / SIGTERM (the DEM leaves a checkpoint
+to ``--resume`` from, the FEM its last converged increment). A fresh ``run`` first removes the
+files an earlier demfem run left in ``--out`` (frames, summary, checkpoints, FEM results,
+leftover temporaries; see ``dem.output.OUTPUT_PATTERNS``); ``--resume`` keeps them.
 
 ``--set KEY=VALUE`` overrides one field of the scene file before validation: ``KEY`` is a key
 path such as ``dem.spacing`` or ``materials[0].E``; ``VALUE`` is read as a TOML value
@@ -142,6 +148,9 @@ def dem_rows(sim, wall=None):
     rows.append(("macro stress Sxx,Syy,Sxy,Szz [Pa]", sim.macro_stress()))
     rows.append(("max intensity [Pa]", float(np.max(sim.intensity()))))
     rows.append(("max |u| [m]", float(np.max(np.hypot(*sim.displacement.T)))))
+    if sim.scene.plastic:
+        rows.append(("max plastic strain", float(np.max(sim.state.ep))))
+    rows.append(("converged", bool(sim.unbalanced_ratio <= sim.scene.dem.equilibrium_tol)))
     if wall is not None:
         rows.append(("wall time [s]", wall))
     return rows

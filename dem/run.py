@@ -128,7 +128,10 @@ def load_checkpoint(sim, path) -> dict:
             raise CheckpointError(f"checkpoint {str(path)!r} does not match the scene: {key} = {got!r} in the "
                                   f"checkpoint, {val!r} for scene {sim.scene.name!r}")
     h = scene_hash(sim.scene)
-    got = str(meta["scene_hash"]) if "scene_hash" in meta else None
+    if "scene_hash" not in meta:
+        raise CheckpointError(f"checkpoint {str(path)!r} has no scene hash (written by an older demfem), so it "
+                              "cannot be checked against the scene; run without --resume to start afresh")
+    got = str(meta["scene_hash"])
     if got != h:
         raise CheckpointError(f"checkpoint {str(path)!r} was written for a different scene (scene hash {got} in the "
                               f"checkpoint, {h} for scene {sim.scene.name!r}): the geometry, materials, boundary "

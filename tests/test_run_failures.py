@@ -398,3 +398,10 @@ def test_cli_hill_cylinder_above_the_limit_fails(tmp_path, capsys):
     assert cli.main(["run", str(f), "--out", str(tmp_path / "lo"), "--no-progress"]) == 0
     s = json.loads((tmp_path / "lo" / "summary.json").read_text())
     assert s["converged"] is True and s["n_plastic"] > 0 and s["max_yield_excess"] <= 1e-6
+
+
+def test_checkpoint_without_scene_hash_refused(tmp_path):
+    sim = Simulation(small())
+    sim.state.save(tmp_path / "old.npz", n=sim.n, n_bonds=sim.packing.n_bonds, dt=sim.dt, phase="load")
+    with pytest.raises(CheckpointError, match="has no scene hash"):
+        run_scene(small(), tmp_path / "o", progress=False, resume=tmp_path / "old.npz")
