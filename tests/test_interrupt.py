@@ -95,6 +95,7 @@ def test_signal_then_resume_equals_uninterrupted(signum, scene_file, reference):
         assert p.poll() is None, p.communicate()
         assert time.monotonic() - t0 < 300
         time.sleep(0.01)
+    time.sleep(0.1)  # most often mid-way between two output times (the in-process test below covers both)
     p.send_signal(signum)
     stdout, err = p.communicate(timeout=300)
     assert p.returncode == 128 + signum, (stdout, err)
@@ -184,3 +185,48 @@ def test_fem_interrupt_in_the_first_increment_keeps_the_initial_state(tmp_path, 
     h = json.loads((out / "history.json").read_text())
     assert h["converged"] is False and len(h["history"]) == 1
     assert "error:" in err and "Traceback" not in err
+
+
+# --------------------------------------------------------------------------- in-process, deterministic
+def test_interrupt_between_output_times_then_resume(tmp_path, monkeypatch):
+    """SIGINT delivered during a chunk that ends between two output times: the run writes an extra
+    frame of the interrupted state (listed in dem.pvd, flagged in the checkpoint), which the resumed
+    run drops again, so that the frames and the summary equal an uninterrupted run's."""
+    import numba
+
+    from dem.run import RunInterrupted, run_scene
+    from dem.simulation import Simulation
+    from tests.test_run_failures import small
+
+    old = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        sc = small(dem={"output_interval": 2.5e-4, "equilibrium_tol": 1e-5})
+        n_out = int(round(2.5e-4 / Simulation(sc).dt))  # steps between output times
+        full = run_scene(sc, tmp_path / "full", progress=False, chunk=n_out // 4)
+        real = Simulation.advance
+
+        def advance(self, n, *a, **k):
+            done = real(self, n, *a, **k)
+            if self.state.step >= n_out + n_out // 2 and not getattr(self, "_sent", False):
+                self._sent = True
+                os.kill(os.getpid(), signal.SIGINT)  # the handler sets a flag; the chunk ends normally
+            return done
+
+        monkeypatch.setattr(Simulation, "advance", advance)
+        with pytest.raises(RunInterrupted) as e:
+            run_scene(sc, tmp_path / "part", progress=False, chunk=n_out // 4)
+        monkeypatch.setattr(Simulation, "advance", real)
+        assert e.value.exit_code == 130
+        part = tmp_path / "part"
+        entries = read_pvd(part / "dem.pvd")
+        t_int = e.value.sim.state.t
+        assert entries[-1][0] == t_int and abs(t_int / 2.5e-4 - round(t_int / 2.5e-4)) > 0.1  # off the grid
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
+
+        res = run_scene(sc, part, progress=False, resume=part / "checkpoint.npz", chunk=n_out // 4)
+        assert res.state.step == full.state.step and np.array_equal(res.state.kin, full.state.kin)
+        assert read_pvd(part / "dem.pvd") == read_pvd(tmp_path / "full" / "dem.pvd")
+        assert summary_without_wall(part) == summary_without_wall(tmp_path / "full")
+    finally:
+        numba.set_num_threads(old)
