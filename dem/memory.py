@@ -35,7 +35,7 @@ def spacing(scene) -> float:
 def estimate_elements(scene) -> int:
     d = spacing(scene)
     cell = math.sqrt(3) / 2 * d * d if scene.dem.packing == "hex" else d * d
-    return int(round(scene.geometry.area / cell))
+    return round(scene.geometry.area / cell)
 
 
 def estimate(scene) -> dict:

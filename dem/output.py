@@ -176,7 +176,7 @@ def summary(sim, wall_time=None, verdict=None) -> dict:
     bc_parts = support_parts(sim)
     S = sim.macro_stress()
     tol = sim.scene.dem.equilibrium_tol
-    v = dict(finished=True, converged=bool(sim.unbalanced_ratio <= tol), equilibrium_tol=tol, failure=None)
+    v = {"finished": True, "converged": bool(sim.unbalanced_ratio <= tol), "equilibrium_tol": tol, "failure": None}
     v.update(verdict or {})
     ep = np.asarray(sim.state.ep, float)
     return _jsonable({

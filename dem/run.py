@@ -86,8 +86,8 @@ class RunInterrupted(Exception):
 
 # Settings that change neither the state nor the step sequence of a run: a checkpoint stays valid
 # when they change (e.g. raise max_settle_time and resume).
-_HASH_NEUTRAL = dict(output_interval=0.0, checkpoint_interval=0, max_settle_time=0.0, equilibrium_tol=1e-5,
-                     settle=True)
+_HASH_NEUTRAL = {"output_interval": 0.0, "checkpoint_interval": 0, "max_settle_time": 0.0, "equilibrium_tol": 1e-5,
+                     "settle": True}
 
 
 def scene_hash(scene) -> str:
@@ -156,8 +156,8 @@ def yield_excess(sim, rtol=YIELD_RTOL) -> dict:
     plastic material, r = intensity / sigma_y(ep) - 1 (> 0: outside). Returns the worst r over all
     plastic elements and over those that yielded in the last step (return coefficient < 1), the
     number of elements with r > rtol (default YIELD_RTOL), and the element of the worst r."""
-    out = dict(max_yield_excess=None, max_yield_excess_yielding=None, n_above_yield=0, worst_element=None,
-               n_yielding=0)
+    out = {"max_yield_excess": None, "max_yield_excess_yielding": None, "n_above_yield": 0, "worst_element": None,
+               "n_yielding": 0}
     mats = sim.scene.materials
     mid = np.asarray(sim.model.mat_id)
     plastic = np.array([m.plastic for m in mats])[mid] if sim.scene.plastic else np.zeros(sim.n, bool)
@@ -256,7 +256,7 @@ def run_scene(scene, out_dir, progress=True, resume=None, until=None, chunk=CHUN
             n = min(n, ck - s % ck)
         if d.output_interval:
             k = _out_index(sim.state.t) + 1
-            n = min(n, max(1, int(math.ceil((k * d.output_interval - sim.state.t) / dt - 0.5))))
+            n = min(n, max(1, math.ceil((k * d.output_interval - sim.state.t) / dt - 0.5)))
         return max(1, n)
 
     sig = _Signals(handle_signals)
@@ -289,14 +289,14 @@ def run_scene(scene, out_dir, progress=True, resume=None, until=None, chunk=CHUN
         if interrupted_frame:  # the frame written at the interruption is not on the output grid
             writer.entries = [e for e in writer.entries if e[0] < sim.state.t]
         writer.drop_after(sim.state.t)
-    verdict = dict(finished=True, settled=None, equilibrium_tol=d.equilibrium_tol, failure=None)
+    verdict = {"finished": True, "settled": None, "equilibrium_tol": d.equilibrium_tol, "failure": None}
     with sig:
         try:
             if not writer.entries:
                 writer(sim)
             if phase == "load":
                 while sim.state.t < t_end - 0.5 * dt:
-                    left = max(1, int(math.ceil((t_end - sim.state.t) / dt - 0.5)))
+                    left = max(1, math.ceil((t_end - sim.state.t) / dt - 0.5))
                     sim.advance(n_next(left))
                     bar.update(sim.state.t)
                     after_chunk()
@@ -374,7 +374,7 @@ def _settle(sim, t0, n_next, after_chunk, bar):
     t_stop = t0 + max_time
     sim._extend_programme(t_stop)
     bar.extend(t_stop)
-    info = dict(u_start=_umax(sim), u_mid=None, u_end=None, t_held=0.0)
+    info = {"u_start": _umax(sim), "u_mid": None, "u_end": None, "t_held": 0.0}
     samples = [(sim.state.t, info["u_start"])]  # max |u| after every chunk of the window
 
     def _done(ok):
@@ -386,7 +386,7 @@ def _settle(sim, t0, n_next, after_chunk, bar):
         return ok, info
 
     while sim.state.t < t_stop:
-        left = max(1, int(math.ceil((t_stop - sim.state.t) / sim.dt)))
+        left = max(1, math.ceil((t_stop - sim.state.t) / sim.dt))
         n = n_next(left)
         done = sim.advance(n, stop_ratio=tol)
         samples.append((sim.state.t, _umax(sim)))

@@ -41,7 +41,7 @@ def estimate(scene) -> dict:
     h = mesh_size(scene)
     ntri = TRI_PER_H2 * scene.geometry.area / (h * h) * 4 ** scene.fem.refine
     n = max(DOFS_PER_TRI[scene.fem.order] * ntri, 2.0)
-    return {"triangles": int(round(ntri)), "dofs": int(round(n)),
+    return {"triangles": round(ntri), "dofs": round(n),
             "bytes": BASE_BYTES + BYTES_PER_NLOGN * n * math.log2(n), "available": available_bytes()}
 
 

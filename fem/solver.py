@@ -192,7 +192,7 @@ def solve_plastic_scene(scene, pb, progress=False, keep_increments=False, path=N
     u_hist = [u.copy()] if keep_increments else None
     s_hist = [sig.copy()] if keep_increments else None
     targets = _targets(scene) if path is None else [(t, None) for t in path.targets(s.increments)]
-    box = dict(u=u, st=st, sig=sig, hist=hist, t=t_cur, f=f_cur, u_hist=u_hist, s_hist=s_hist)
+    box = {"u": u, "st": st, "sig": sig, "hist": hist, "t": t_cur, "f": f_cur, "u_hist": u_hist, "s_hist": s_hist}
     try:
         _increments(scene, pb, law, s, nel, nqp, targets, path, progress, keep_increments, box)
     except KeyboardInterrupt:

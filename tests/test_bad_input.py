@@ -4,7 +4,6 @@ and element), and for the CLI exit code 2 with one ``error:`` line and no traceb
 import copy
 import math
 import re
-
 from pathlib import Path
 
 import numpy as np
@@ -338,7 +337,7 @@ def test_scene_malformed_tables(text, key, tmp_path):
 
 def test_cli_dem_fracture_not_available(tmp_path, capsys):
     """Bond breaking is not implemented in the DEM: one line naming it, exit 2, no output folder."""
-    d = variant(**{"physics": {"fracture": True}})
+    d = variant(physics={"fracture": True})
     f = tmp_path / "s.toml"
     f.write_text(to_toml(d))
     assert cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 2

@@ -141,7 +141,7 @@ def plastic_scene(tmp_path):
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_fem_interrupt_keeps_last_converged_increment(signum, tmp_path, monkeypatch, capsys):
-    import fem.solver as solver
+    from fem import solver
 
     real = solver._newton
     calls = []
@@ -171,7 +171,7 @@ def test_fem_interrupt_keeps_last_converged_increment(signum, tmp_path, monkeypa
 
 
 def test_fem_interrupt_in_the_first_increment_keeps_the_initial_state(tmp_path, monkeypatch, capsys):
-    import fem.solver as solver
+    from fem import solver
 
     def newton(*a, **k):
         raise KeyboardInterrupt
@@ -202,7 +202,7 @@ def test_interrupt_between_output_times_then_resume(tmp_path, monkeypatch):
     numba.set_num_threads(1)
     try:
         sc = small(dem={"output_interval": 2.5e-4, "equilibrium_tol": 1e-5})
-        n_out = int(round(2.5e-4 / Simulation(sc).dt))  # steps between output times
+        n_out = round(2.5e-4 / Simulation(sc).dt)  # steps between output times
         full = run_scene(sc, tmp_path / "full", progress=False, chunk=n_out // 4)
         real = Simulation.advance
 

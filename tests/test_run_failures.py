@@ -214,7 +214,7 @@ def test_yield_excess_detects_a_stress_above_the_surface():
 def test_run_fails_when_the_yield_condition_is_exceeded(tmp_path, monkeypatch):
     """A run that ends with an element outside the yield surface exits 1 (the check fed a broken
     state: the final stress of one element scaled up)."""
-    import dem.run as run
+    from dem import run
 
     real = run.yield_excess
 
@@ -305,7 +305,7 @@ def test_fresh_run_removes_stale_outputs(tmp_path):
     run_scene(small(), out, progress=False)
     names = sorted(p.name for p in out.iterdir())
     assert "notes.txt" in names and "dem_00007.vtu" not in names and "last_good.npz" not in names
-    assert not [n for n in names if n.endswith(".tmp") or n.startswith("fem") or n.startswith("history")]
+    assert not [n for n in names if n.endswith(".tmp") or n.startswith(("fem", "history"))]
     assert json.loads((out / "summary.json").read_text())["converged"] is True
     frames = [f for _, f in read_pvd(out / "dem.pvd")]
     assert sorted(n for n in names if n.startswith("dem_")) == sorted(frames)
@@ -375,10 +375,10 @@ def test_bar_above_its_limit_load_collapses(tmp_path):
     assert s["converged"] is True and s["max_yield_excess"] <= 1e-6 and sim.unbalanced_ratio < 1e-4
 
 
-HILL = dict(
-    mat={"name": "al", "rho": 2700.0, "E": 70e9, "nu": 0.3, "yield_stress": 250e6, "hardening": {"kind": "perfect"}},
-    geometry={"kind": "annulus", "center": [0.0, 0.0], "inner_radius": 0.5, "outer_radius": 1.0, "theta": [0.0, 90.0]},
-    programme=[["ramp", 0.0339, 1.0]], dem={"spacing": 0.05, "equilibrium_tol": 1e-5})
+HILL = {
+    "mat": {"name": "al", "rho": 2700.0, "E": 70e9, "nu": 0.3, "yield_stress": 250e6, "hardening": {"kind": "perfect"}},
+    "geometry": {"kind": "annulus", "center": [0.0, 0.0], "inner_radius": 0.5, "outer_radius": 1.0, "theta": [0.0, 90.0]},
+    "programme": [["ramp", 0.0339, 1.0]], "dem": {"spacing": 0.05, "equilibrium_tol": 1e-5}}
 
 
 def hill_dict(p_over_plim):
