@@ -41,17 +41,17 @@ from .simulation import Simulation, SimulationError
 from .state import State
 
 CHUNK = 2000
-# Largest accepted relative excess of an element's stress intensity over sigma_y(ep) at the end of
-# a run in equilibrium. The element stress is the average of the pair-level corrections; measured
-# on the perfectly plastic thick cylinder (examples/lame.toml geometry, aluminium, sigma_y = 250 MPa,
+# Largest accepted relative excess of an element's stress intensity over sigma_y(ep) in any run that
+# exits 0 (issue 11). The element stress is the average of the pair-level corrections; measured on
+# the perfectly plastic thick cylinder (examples/lame.toml geometry, aluminium, sigma_y = 250 MPa,
 # spacing 0.025 m, 1107 elements) the settled states sit inside the yield surface: max
 # intensity / sigma_y(ep) - 1 = -3.2e-3 at 0.8 p_lim and -2.4e-3 at 0.97 p_lim (no element yielding
 # in the last step). A run that ends while elements are still yielding (dem.settle = false, or
 # until=...) departs further: 21 of 1107 elements up to +2.3e-5 at the end of the 0.97 p_lim ramp,
-# the pair-level correction's own departure from the exact return; such runs are held to
-# YIELD_RTOL_DYNAMIC instead. summary.json reports the figure of every run (max_yield_excess).
+# the pair-level correction's own departure from the exact return. Such a run fails (exit 1) with
+# a message that says so and names the remedy (settle the run); summary.json reports the figure of
+# every run (max_yield_excess).
 YIELD_RTOL = 1e-6
-YIELD_RTOL_DYNAMIC = 1e-3
 # a settle window that ends with the maximum displacement still growing by more than this fraction
 # over its second half, with elements yielding, is reported as plastic collapse
 COLLAPSE_GROWTH = 1e-3
@@ -319,7 +319,7 @@ def run_scene(scene, out_dir, progress=True, resume=None, until=None, chunk=CHUN
         bar.close()
         writer(sim)
         save_checkpoint(sim, ckpt_path, phase, settle_t0)
-        rtol = YIELD_RTOL if verdict["settled"] else YIELD_RTOL_DYNAMIC
+        rtol = YIELD_RTOL
         ye = yield_excess(sim, rtol)
         verdict.update(ye)
         verdict["yield_rtol"] = rtol
@@ -328,8 +328,10 @@ def run_scene(scene, out_dir, progress=True, resume=None, until=None, chunk=CHUN
             verdict["failure"] = (
                 f"the yield condition is violated: {ye['n_above_yield']} of {sim.n} elements end above the yield "
                 f"stress sigma_y(ep) of material {mat.name!r}, up to {100 * ye['max_yield_excess']:.3g} % "
-                f"(element {ye['worst_element']}, intensity {sim.intensity()[ye['worst_element']]:.4g} Pa); the "
-                "load is likely above what the body can carry (plastic collapse)")
+                f"(element {ye['worst_element']}, intensity {sim.intensity()[ye['worst_element']]:.4g} Pa); "
+                + ("the load is likely above what the body can carry (plastic collapse)" if verdict["settled"] else
+                   "the run ended out of equilibrium while elements yield (the pair-level correction departs from "
+                   "the exact return there): let it settle (dem.settle = true) before reading its stresses"))
         if settle:
             conv = bool(verdict["settled"]) and verdict["failure"] is None
         else:  # no settling asked for: converged means the state is in equilibrium at the end
