@@ -121,10 +121,9 @@ def main(argv=None):
         print(" ".join(f"{r.get(c, float('nan')):>18.3f}" if c != "ndofs" else f"{r[c]:>18d}" for c in cols))
     meta = dict(python=platform.python_version(), machine=platform.machine(), cpus=os.cpu_count(),
                 omp_num_threads=os.environ.get("OMP_NUM_THREADS", ""), time=time.strftime("%Y-%m-%dT%H:%M:%S"))
-    tmp = a.out + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(dict(meta=meta, rows=rows), f, indent=1)
-    os.replace(tmp, a.out)
+    from scene.io import atomic_write_text
+
+    atomic_write_text(a.out, json.dumps(dict(meta=meta, rows=rows), indent=1))
 
 
 if __name__ == "__main__":

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+
+from scene.io import atomic_write as _atomic_write
+from scene.io import atomic_write_text as _atomic_write_text
 
 POINT_FIELDS = ("displacement", "velocity", "sxx", "syy", "sxy", "szz", "mean_stress", "intensity",
                 "radius", "material_id", "rotation")
@@ -24,28 +25,12 @@ def atomic_write(path, write, mode="wb"):
     """Call ``write(fh_or_tmp_path)`` on a temporary file beside ``path``, then rename it.
 
     ``write`` receives an open file object when ``mode`` is given, else the temporary path.
-    The temporary file is removed on any failure."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        if mode is None:
-            os.close(fd)
-            write(tmp)
-        else:
-            with os.fdopen(fd, mode) as fh:
-                write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    The temporary file is removed on any failure. See :func:`scene.io.atomic_write`."""
+    return _atomic_write(path, write, mode)
 
 
 def atomic_write_text(path, text: str):
-    atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
+    return _atomic_write_text(path, text)
 
 
 def frame_data(sim) -> dict:

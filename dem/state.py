@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass, fields
 
 import numpy as np
+
+from scene.io import atomic_write
 
 
 @dataclass
@@ -74,21 +75,12 @@ class State:
         return State(**kw)
 
     def save(self, path, **meta) -> None:
-        """Write an ``.npz`` checkpoint atomically (temp file + rename)."""
+        """Write an ``.npz`` checkpoint atomically (:func:`scene.io.atomic_write`: temp file + rename,
+        the user's umask, nothing left behind on a failure)."""
         path = os.fspath(path)
         arrays = {f.name: np.asarray(getattr(self, f.name)) for f in fields(self)}
         arrays.update({f"meta_{k}": np.asarray(v) for k, v in meta.items()})
-        d = os.path.dirname(os.path.abspath(path))
-        os.makedirs(d, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=d, suffix=".npz.tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        atomic_write(path, lambda fh: np.savez(fh, **arrays))
 
     @classmethod
     def load(cls, path) -> tuple["State", dict]:

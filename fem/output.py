@@ -1,37 +1,27 @@
 """Result files: ``fem.vtu`` (nodal fields, P2 nodes as triangle6 cells), ``history.json`` and
 ``history.csv`` (load factor and reactions per increment). Every file is written to a temporary
-name in the same folder and moved into place with ``os.replace``, so readers never see half a file.
+name in the same folder and moved into place with ``os.replace``, so readers never see half a file
+(:mod:`scene.io`: the user's umask, no temporary file left on a failure).
 """
 from __future__ import annotations
 
 import csv
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from scene.io import atomic_write, atomic_write_text
+
 
 def _atomic_write(path: Path, write):
-    """Call ``write(tmp_path)`` then atomically replace ``path`` with the result."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    """Call ``write(tmp_path)`` then atomically replace ``path`` with the result (:func:`scene.io.atomic_write`)."""
+    atomic_write(path, write, mode=None)
 
 
 def _atomic_text(path: Path, text: str):
-    def w(tmp):
-        with open(tmp, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-    _atomic_write(path, w)
+    atomic_write_text(path, text)
 
 
 def write_vtu(result, path):
