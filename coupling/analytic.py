@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from scene.mechanics import von_mises_rows
+
 
 def cartesian(srr, stt, srt, th):
     c, s = np.cos(th), np.sin(th)
@@ -138,7 +140,5 @@ def j2_path(mat, strains, plane="strain"):
 
 
 def von_mises(s):
-    """Equivalent stress of [sxx, syy, sxy, szz] rows."""
-    s = np.atleast_2d(s)
-    return np.sqrt(0.5 * ((s[:, 0] - s[:, 1]) ** 2 + (s[:, 1] - s[:, 3]) ** 2 + (s[:, 3] - s[:, 0]) ** 2)
-                   + 3 * s[:, 2] ** 2)
+    """Equivalent stress of [sxx, syy, sxy, szz] rows (:func:`scene.mechanics.von_mises_rows`)."""
+    return von_mises_rows(np.atleast_2d(s))

@@ -16,18 +16,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from scene.mechanics import mean_stress_rows, von_mises_rows
+
 COMPONENTS = ("xx", "yy", "xy", "zz")
 
 
 def mean_stress(s):
-    s = np.asarray(s)
-    return (s[:, 0] + s[:, 1] + s[:, 3]) / 3.0
+    """Mean stress of (n, 4) rows (:func:`scene.mechanics.mean_stress_rows`)."""
+    return mean_stress_rows(s)
 
 
 def intensity(s):
-    s = np.asarray(s)
-    sxx, syy, sxy, szz = s.T
-    return np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy ** 2)
+    """Stress intensity (von Mises) of (n, 4) rows (:func:`scene.mechanics.von_mises_rows`)."""
+    return von_mises_rows(s)
 
 
 def polar(s, xy, center=(0.0, 0.0)):

@@ -13,7 +13,9 @@
   P1 least-squares projection to the penalty's size (~1e-8 relative).
 
 Only :class:`skfem.MeshTri1`-like data (``p`` (2, nv), ``t`` (3, nt)) is needed: :func:`p1_mesh`
-gets it from a :class:`fem.FemResult` (its straight ``problem.fmesh.mesh1``) or any skfem mesh.
+gets it from a :class:`fem.FemResult` (its public :meth:`~fem.FemResult.triangulation`) or any skfem
+mesh. Of a FEM result this module uses only its documented surface: ``triangulation()``,
+``nodes``, ``stress``, ``u``, ``stress_at`` and ``displacement_at``.
 """
 from __future__ import annotations
 
@@ -118,27 +120,24 @@ class TriMesh:
 
 
 def p1_mesh(obj) -> TriMesh:
-    """A :class:`TriMesh` from a :class:`fem.FemResult`, a FEM mesh object or (p, t)."""
+    """A :class:`TriMesh` from a :class:`fem.FemResult` (anything with ``triangulation()``), a
+    skfem mesh (``p``, ``t``) or a tuple ``(p, t)``."""
     if isinstance(obj, TriMesh):
         return obj
     if isinstance(obj, tuple):
         return TriMesh(*obj)
-    pb = getattr(obj, "problem", None)
-    if pb is not None and getattr(pb, "fmesh", None) is not None:
-        m = pb.fmesh.mesh1
-        return TriMesh(m.p, m.t)
-    if hasattr(obj, "mesh1"):
-        return TriMesh(obj.mesh1.p, obj.mesh1.t)
-    if hasattr(obj, "mesh"):
-        obj = obj.mesh
-    return TriMesh(obj.p, obj.t[:3])
+    if callable(getattr(obj, "triangulation", None)):
+        return TriMesh(*obj.triangulation())
+    if hasattr(obj, "p") and hasattr(obj, "t"):
+        return TriMesh(obj.p, obj.t[:3])
+    raise TypeError(f"expected a FemResult, a triangle mesh (p, t) or a TriMesh, got {type(obj).__name__}")
 
 
 # ----------------------------------------------------------------------------- FEM -> DEM
 def _vertex_values(result, nodal):
     """Nodal values at the straight mesh's vertices (nearest FEM node to each vertex)."""
     tm = p1_mesh(result)
-    nodes = result.nodes if hasattr(result, "nodes") else tm.p.T
+    nodes = result.nodes
     _, nn = cKDTree(nodes).query(tm.p.T)
     return tm, np.asarray(nodal)[nn]
 
@@ -181,7 +180,7 @@ def fem_to_dem(result, points, outside="nearest"):
         s_q = _safe_at(result, q, "stress", fails)
         still = ~np.isfinite(s_q).all(axis=1)
         if still.any():   # curved P2 boundary: fall back to the nearest node value
-            _, nn = cKDTree(result.nodes if hasattr(result, "nodes") else tm.p.T).query(q[still])
+            _, nn = cKDTree(result.nodes).query(q[still])
             s_q[still] = result.stress[nn]
         s[~inside] = s_q
         if u is not None:

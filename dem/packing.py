@@ -214,7 +214,7 @@ def periodic_lattice(kind: str, width: float, height: float, d: float) -> Packin
 def make_packing(scene) -> Packing:
     """The packing the scene's ``[dem]`` settings ask for."""
     s = scene.dem
-    d = s.spacing or scene.length_scale / 40.0
+    d = scene.dem_spacing
     if s.packing == "random":
         from .packing_random import random_packing
 

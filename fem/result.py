@@ -18,14 +18,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
+from scene.mechanics import von_mises as _von_mises
+
 from .elastic import mass, scalar_load
 from .linsolve import factorize
 
 
 def von_mises(s: np.ndarray) -> np.ndarray:
-    """von Mises stress of ``[sxx, syy, sxy, szz]`` along the first axis."""
-    sxx, syy, sxy, szz = s
-    return np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy ** 2)
+    """von Mises stress of ``[sxx, syy, sxy, szz]`` along the first axis (:func:`scene.mechanics.von_mises`)."""
+    return _von_mises(*s)
 
 
 def project(sbasis, fields_qp) -> np.ndarray:
@@ -38,6 +39,18 @@ def project(sbasis, fields_qp) -> np.ndarray:
 
 @dataclass
 class FemResult:
+    """A FEM solution with nodal fields. Public surface (what :mod:`coupling` and the reports use;
+    everything else, ``problem`` and the ``*_qp`` arrays, is the solver's own and may change):
+
+    * ``nodes`` (n_nodes, 2): the nodes of the nodal fields (P2: vertices and mid-side nodes);
+    * ``u`` (n_nodes, 2), ``stress`` (n_nodes, 4: sxx, syy, sxy, szz), ``von_mises``, ``ep``
+      (n_nodes,): nodal displacement, projected stress, its von Mises value, equivalent plastic strain;
+    * :meth:`triangulation`: the straight-sided triangle mesh on the element vertices, ``(p, t)``
+      with ``p`` (2, n_vertices) and ``t`` (3, n_triangles), skfem's layout; ``vertices`` is ``p.T``;
+    * :meth:`stress_at`, :meth:`displacement_at`: fields at arbitrary points (NaN outside the mesh);
+    * :meth:`reaction`, ``history``, ``converged``, ``message``, ``mat_ids`` (per element), ``scene``.
+    """
+
     scene: object
     mesh: object                  # skfem mesh (MeshTri2 for P2)
     basis: object                 # vector basis
@@ -58,7 +71,19 @@ class FemResult:
 
     @property
     def nodes(self) -> np.ndarray:
+        """(n_nodes, 2) locations of the nodal values (rows of ``u``, ``stress``, ``ep``)."""
         return self.problem.sbasis.doflocs.T
+
+    def triangulation(self) -> tuple[np.ndarray, np.ndarray]:
+        """The straight triangle mesh on the element vertices: ``p`` (2, n_vertices) float and
+        ``t`` (3, n_triangles) int, copies. On curved boundaries (P2) its edges are the chords."""
+        m1 = self.problem.fmesh.mesh1
+        return np.array(m1.p, dtype=float), np.array(m1.t[:3], dtype=np.int64)
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """(n_vertices, 2) element vertices (columns of :meth:`triangulation`'s ``p``)."""
+        return self.problem.fmesh.mesh1.p.T.copy()
 
     @property
     def sbasis(self):
@@ -125,6 +150,7 @@ class FemResult:
         return self._field_at(points, self.stress)
 
     def displacement_at(self, points) -> np.ndarray:
+        """Displacement ``(n, 2)`` at points; NaN outside the mesh."""
         return self._field_at(points, self.u)
 
     def _field_at(self, points, nodal):

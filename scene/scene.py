@@ -16,6 +16,9 @@ from .material import material
 from .settings import DemSettings, FemSettings, Physics, settings_from_dict
 
 
+DEFAULT_ELEMENTS_PER_SIDE = 40      # dem.spacing = 0: this many elements across the smaller bbox side
+
+
 @dataclass(frozen=True)
 class Scene:
     geometry: Shape
@@ -81,6 +84,12 @@ class Scene:
         x0, y0, x1, y1 = self.geometry.bbox
         return min(x1 - x0, y1 - y0)
 
+    @property
+    def dem_spacing(self) -> float:
+        """The DEM element size d, m: ``dem.spacing``, or 1/40 of the smaller bounding-box side when it
+        is 0 (the default). The one place this rule lives (the packing and ``check`` read it)."""
+        return default_spacing(self.dem.spacing, self.length_scale)
+
     def with_(self, **changes) -> "Scene":
         """A copy with some fields replaced; ``dem=dict(...)``/``fem=dict(...)``/``physics=dict(...)``
         update single settings."""
@@ -88,6 +97,11 @@ class Scene:
             if isinstance(changes.get(key), dict):
                 changes[key] = replace(getattr(self, key), **changes[key])
         return replace(self, **changes)
+
+
+def default_spacing(spacing: float, length_scale: float) -> float:
+    """``spacing`` if it is set (> 0), else ``length_scale / 40``: the default DEM element size."""
+    return spacing if spacing > 0 else length_scale / DEFAULT_ELEMENTS_PER_SIDE
 
 
 def _table(value, path: str) -> dict:

@@ -93,7 +93,7 @@ def test_dem_to_fem_on_fem_mesh():
     p = lattice_packing(sc.geometry, "hex", 0.04)
     s = analytic.linear_field(p.x, COEF)
     nodal = dem_to_fem(res, p.x, s, weights=p.area)
-    verts = res.problem.fmesh.mesh1.p.T
+    verts = res.vertices
     err = np.abs(nodal - analytic.linear_field(verts, COEF)).max() / np.abs(s).max()
     assert err < 1e-5
 
@@ -110,3 +110,37 @@ def test_fem_probe_failure_is_handled():
     out = fem_to_dem(res, pts)
     assert np.isfinite(out["stress"]).all()
     assert abs(out["stress"][1, 0] - res.stress_at(pts[1:])[0, 0]) < 1e-6 * abs(out["stress"][1, 0])
+
+
+def test_coupling_needs_only_the_public_fem_surface():
+    """fem_to_dem / dem_to_fem on an object that has only FemResult's documented surface give the
+    same numbers as on the FemResult itself (coupling reaches no solver internals)."""
+    import fem
+
+    sc = load_scene("examples/lame.toml").with_(fem=dict(mesh_size=0.1, order=2))
+    res = fem.solve(sc)
+
+    class Surface:
+        nodes, u, stress = res.nodes, res.u, res.stress
+        triangulation = staticmethod(res.triangulation)
+        stress_at = staticmethod(res.stress_at)
+        displacement_at = staticmethod(res.displacement_at)
+
+    p, t = res.triangulation()
+    assert p.shape == (2, len(res.vertices)) and t.shape[0] == 3 and t.min() == 0 and t.max() == p.shape[1] - 1
+    assert np.array_equal(p.T, res.vertices)
+    a, b = 0.5, 1.0                          # quarter annulus; the chords' area is below the annulus's, by the sagitta segments
+    area = TriMesh(p, t).areas.sum()
+    assert 0.99 * np.pi / 4 * (b * b - a * a) < area < np.pi / 4 * (b * b - a * a)
+    pts = lattice_packing(sc.geometry, "hex", 0.04).x
+    o1, o2 = fem_to_dem(res, pts), fem_to_dem(Surface(), pts)
+    assert np.array_equal(o1["stress"], o2["stress"]) and np.array_equal(o1["displacement"], o2["displacement"])
+    s = analytic.linear_field(pts, COEF)
+    assert np.array_equal(dem_to_fem(res, pts, s), dem_to_fem(Surface(), pts, s))
+
+
+def test_p1_mesh_refuses_other_objects():
+    from coupling import p1_mesh
+
+    with pytest.raises(TypeError, match="expected a FemResult, a triangle mesh .* got object"):
+        p1_mesh(object())
