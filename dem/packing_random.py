@@ -1,6 +1,6 @@
 """Random packings: Voronoi tessellation of a dense random disc packing.
 
-:func:`random_packing` builds a :class:`~dem.packing.Packing` (``kind="random"``) in four steps.
+:func:`random_packing` builds a :class:`~dem.packing_base.Packing` (``kind="random"``) in four steps.
 
 1. **Points.** Random sequential addition (RSA) of non-overlapping discs (a numba kernel on a
    bucket grid, O(1) per trial) with diameters drawn uniformly in ``d*[1-dispersion,
@@ -36,12 +36,12 @@
    (a centre in a sharp corner) are removed and the tessellation redone, so their area goes to
    their neighbours.
 
-Besides the :class:`Packing` fields the result carries (after the Morton permutation)
+Of the :class:`Packing` fields, random packings also fill (after the Morton permutation)
 
-* ``_clipped`` (N,) bool: cells clipped by the domain boundary (``Packing.surface()``);
-* ``_face_offset`` (B, 2): face midpoint (length-weighted centroid of the clipped face) minus
+* ``clipped`` (N,) bool: cells clipped by the domain boundary (``Packing.surface()``);
+* ``face_offset`` (B, 2): face midpoint (length-weighted centroid of the clipped face) minus
   ``x[bi]``, so that ``sum_j S (c - x_i) (x) n = A_i I`` can be checked for interior cells;
-* ``_source_d`` (N,) the RSA disc diameter (unscaled) each element was grown from.
+* ``source_d`` (N,) the RSA disc diameter (unscaled) each element was grown from.
 
 Checks (raise ``AssertionError``): the cell areas add up to the clipping polygon's area
 (periodic: ``width*height``) to 1e-9 (periodic 1e-10) relative, every element has >= 3 bonds,
@@ -55,7 +55,7 @@ import numpy as np
 
 from scene import SceneError
 
-from .packing import Packing, _finish
+from .packing_base import Packing, assemble_packing
 
 ALPHA = 0.7425          # RSA exclusion diameter / drawn diameter (50 % coverage at hex density)
 HEX = math.sqrt(3) / 2  # hex cell area / spacing^2
@@ -412,9 +412,9 @@ def random_packing(shape, d: float, dispersion: float = 0.2, seed: int = 0, *, l
     q = np.vstack([0.5 * r, 0.5 * r])
     dd = np.sqrt(4 * area / math.pi)
 
-    p = _finish(x, dd, area, np.column_stack([i, j]), S, q, "random", cell=cell, shift=s)
+    p = assemble_packing(x, dd, area, np.column_stack([i, j]), S, q, "random", cell=cell, shift=s)
 
-    # carry the per-element / per-bond extras through _finish's permutations
+    # carry the per-element / per-bond extras through assemble_packing's permutations
     perm = _match_rows(x, p.x)                       # p.x = x[perm]
     inv = np.empty_like(perm)
     inv[perm] = np.arange(len(perm))
@@ -424,9 +424,9 @@ def random_packing(shape, d: float, dispersion: float = 0.2, seed: int = 0, *, l
     s2 = np.where(swap[:, None], -s, s)
     off2 = np.where(swap[:, None], off - dx, off)    # c - x_b = (c - x_a) - (x_b' - x_a)
     bperm = _match_rows(np.column_stack([a, b, s2]), np.column_stack([p.bi, p.bj, p.shift]))
-    p._clipped = t["clipped"][perm].copy()
-    p._face_offset = off2[bperm]
-    p._source_d = src[perm].copy()
+    p.clipped = t["clipped"][perm].copy()
+    p.face_offset = off2[bperm]
+    p.source_d = src[perm].copy()
 
     key = np.column_stack([p.bi, p.bj, p.shift]).astype(np.int64)
     if len(np.unique(key, axis=0)) != len(key):
@@ -460,5 +460,5 @@ def periodic_voronoi_packing(x, cell) -> Packing:
     r = np.linalg.norm(x[j] - x[i] + s * cell, axis=1)
     q = np.vstack([0.5 * r, 0.5 * r])
     area = t["area"]
-    return _finish(x, np.sqrt(4 * area / math.pi), area, np.column_stack([i, j]), S, q, "random",
+    return assemble_packing(x, np.sqrt(4 * area / math.pi), area, np.column_stack([i, j]), S, q, "random",
                    cell=cell, shift=s)

@@ -129,7 +129,7 @@ def test_coupling_needs_only_the_public_fem_surface():
     p, t = res.triangulation()
     assert p.shape == (2, len(res.vertices)) and t.shape[0] == 3 and t.min() == 0 and t.max() == p.shape[1] - 1
     assert np.array_equal(p.T, res.vertices)
-    a, b = 0.5, 1.0                          # quarter annulus; the chords' area is below the annulus's, by the sagitta segments
+    a, b = 0.5, 1.0                          # quarter annulus: the chords cut off the sagitta segments
     area = TriMesh(p, t).areas.sum()
     assert 0.99 * np.pi / 4 * (b * b - a * a) < area < np.pi / 4 * (b * b - a * a)
     pts = lattice_packing(sc.geometry, "hex", 0.04).x

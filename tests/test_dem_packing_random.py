@@ -25,7 +25,7 @@ def _divergence_tensor(p):
     dx = p.bond_vectors()
     n = dx / np.linalg.norm(dx, axis=1)[:, None]
     t = np.zeros((p.n, 2, 2))
-    off = p._face_offset                       # c - x[bi]
+    off = p.face_offset                       # c - x[bi]
     np.add.at(t, p.bi, p.S[:, None, None] * off[:, :, None] * n[:, None, :])
     np.add.at(t, p.bj, p.S[:, None, None] * (off - dx)[:, :, None] * (-n)[:, None, :])
     return t
@@ -77,7 +77,7 @@ def test_bonds_unique_symmetric_and_well_formed(which, request):
     # the face midpoint lies on the perpendicular bisector of the bond
     dx = p.bond_vectors()
     n = dx / r[:, None]
-    assert np.abs(np.sum((p._face_offset - dx / 2) * n, axis=1)).max() < 1e-9 * D
+    assert np.abs(np.sum((p.face_offset - dx / 2) * n, axis=1)).max() < 1e-9 * D
     # neighbour relation is symmetric: every element sees each neighbour once
     adj = {}
     for a, b in zip(p.bi, p.bj):
@@ -121,7 +121,7 @@ def test_dispersion_widens_the_size_distribution():
     for disp in (0.0, 0.4, 0.8):
         p = random_packing(PeriodicCell(16.0, 16.0), D, disp, 2)
         cv.append(p.d.std() / p.d.mean())
-        lo, hi = p._source_d.min(), p._source_d.max()
+        lo, hi = p.source_d.min(), p.source_d.max()
         assert lo >= D * (1 - disp) - 1e-12 and hi <= D * (1 + disp) + 1e-12
     assert cv[0] < cv[1] < cv[2]
 
@@ -161,3 +161,46 @@ def test_too_thin_geometry_is_a_scene_error():
     arms = Polygon(((0, 0), (10, 0), (10, 1), (1, 1), (1, 8), (0, 8)))   # arms 1 wide = 4 d
     p = random_packing(arms, 0.25, 0.2, 0)
     assert p.coordination().min() >= 3 and abs(p.area.sum() - 17.0) < 1e-9 * 17.0
+
+
+def _imports(src):
+    """Modules a source imports, plus ``module.name`` for every private name it imports."""
+    import ast
+    mods = set()
+    for node in ast.walk(ast.parse(src)):
+        if isinstance(node, ast.ImportFrom):
+            mods.add(("." * node.level) + (node.module or ""))
+            mods.update(f"{'.' * node.level}{node.module or ''}.{a.name}" for a in node.names if a.name.startswith("_"))
+        elif isinstance(node, ast.Import):
+            mods.update(a.name for a in node.names)
+    return mods
+
+
+def test_no_import_circle_and_no_private_imports():
+    """dem.packing -> dem.packing_random -> dem.packing_base, never back; nothing private crosses."""
+    base, rand, lat = (_imports(open(f"dem/{m}.py").read()) for m in ("packing_base", "packing_random", "packing"))
+
+    def private(mods):
+        return {m for m in mods if m.split(".")[-1].startswith("_") and m != "__future__"}
+    assert not {m for m in base if "packing" in m}
+    assert ".packing" not in rand and not private(rand)
+    assert ".packing_random" in lat and not private(lat)
+    old = _imports("from .packing import Packing, _finish\n")   # the former packing_random line is caught
+    assert ".packing" in old and private(old) == {".packing._finish"}
+
+
+def test_every_packing_attribute_is_declared(plate):
+    from dataclasses import fields
+
+    from dem.packing import lattice_packing
+    from dem.packing_base import Packing
+
+    declared = {f.name for f in fields(Packing)}
+    lat = lattice_packing(Rectangle(0.0, 0.0, 1.0, 1.0), "hex", 0.1)
+    for p in (plate, lat):
+        assert set(vars(p)) == declared
+    assert plate.clipped is not None and plate.clipped.dtype == bool and np.array_equal(plate.surface(), plate.clipped)
+    assert lat.clipped is None and lat.face_offset is None and lat.source_d is None
+    with pytest.raises(ValueError, match=r"Packing.source_d must have shape \(%d,\)" % plate.n):
+        Packing(plate.x, plate.d, plate.area, plate.bi, plate.bj, plate.S, plate.qi, plate.qj, plate.shift,
+                kind="random", source_d=plate.d[:-1])
