@@ -118,3 +118,50 @@ def make_packing(scene) -> Packing:
     if s.packing == "random":
         return random_packing(scene.geometry, d, s.dispersion, s.seed)
     return lattice_packing(scene.geometry, s.packing, d)
+
+
+# Unit vectors to the lattice neighbours (hex rows run along x).
+LATTICE_DIRECTIONS = {
+    "hex": np.array([[math.cos(a), math.sin(a)] for a in np.arange(6) * math.pi / 3]),
+    "square": np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]),
+}
+
+
+def part_elements(packing: Packing, shape, tol: float = 0.6) -> dict:
+    """Elements lying on each named boundary part of ``shape``: ``{part name: element indices}``.
+
+    A surface element lies on part P when its centre is within ``tol * d`` of P or, on a hex or
+    square lattice, when one of its missing lattice neighbours is cut off by P (the link from the
+    centre to the neighbour's site, which lies outside the shape, leaves the shape through P).
+    The second rule is what a fixed tolerance misses: a lattice anchored at the bounding box's
+    lower-left corner ends a hex row spacing ``sqrt(3)/2 d`` or less short of the opposite edge
+    (and an odd row up to ``d``), so with ``tol = 0.6`` a part could get no element at all
+    (``examples/uniaxial.toml``: top row 0.637 d below the top at d = 0.02 m, 0.849 d at
+    0.015 m; at 0.015 m only every other row reached the right edge). Elements on a corner
+    belong to both parts. Random packings use the distance rule on their clipped cells.
+    """
+    if shape.periodic:
+        return {}
+    x, d = packing.x, packing.d
+    surface = packing.surface()
+    names = list(shape.parts)
+    near = np.column_stack([surface & (shape.parts[n].distance(x) <= tol * d) for n in names]) \
+        if names else np.zeros((packing.n, 0), bool)
+    dirs = LATTICE_DIRECTIONS.get(packing.kind)
+    if dirs is not None and names:
+        el = np.flatnonzero(surface)
+        a = np.repeat(x[el], len(dirs), axis=0)
+        step = np.tile(dirs, (len(el), 1)) * np.repeat(d[el], len(dirs))[:, None]
+        owner = np.repeat(el, len(dirs))
+        cut = ~shape.contains(a + step, tol=1e-9 * np.repeat(d[el], len(dirs)).min())
+        a, step, owner = a[cut], step[cut], owner[cut]
+        lo, hi = np.zeros(len(a)), np.ones(len(a))
+        inside = shape.contains(a, tol=1e-9 * (d.min()))
+        a, step, owner, lo, hi = a[inside], step[inside], owner[inside], lo[inside], hi[inside]
+        for _ in range(40):                       # bisection for where the link leaves the shape
+            mid = 0.5 * (lo + hi)
+            ok = shape.contains(a + mid[:, None] * step)
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        k, _ = shape.nearest_part(a + hi[:, None] * step)
+        near[owner, k] = True
+    return {n: np.flatnonzero(near[:, j]) for j, n in enumerate(names)}
