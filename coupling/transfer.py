@@ -235,7 +235,8 @@ def dem_to_fem(mesh, points, values, weights=None, space="P1", penalty=1e-8, met
     that rule's noise when triangles hold few centres): exact for constants, first order otherwise,
     never overshoots. P0: per-triangle
     weighted mean; returns (nt, k). Points outside the mesh are attributed to the triangle at
-    their closest boundary point (P1: its hat functions extrapolated, exact for linear fields). ``mesh`` may be a FemResult, a skfem mesh or a :class:`TriMesh`."""
+    their closest boundary point (P1: its hat functions extrapolated, exact for linear fields).
+    ``mesh`` may be a FemResult, a skfem mesh or a :class:`TriMesh`."""
     tm = p1_mesh(mesh)
     pts = np.atleast_2d(np.asarray(points, float))
     v = np.asarray(values, float)

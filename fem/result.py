@@ -173,7 +173,8 @@ def _project_stress(pb, sig_qp, ep_qp):
 
     m = (sig_qp[0] + sig_qp[1] + sig_qp[3]) / 3.0
     dev = sig_qp.copy()
-    dev[0] -= m; dev[1] -= m; dev[3] -= m
+    for c in (0, 1, 3):
+        dev[c] -= m
     proj = project(pb.sbasis, np.concatenate([dev, ep_qp[None]], axis=0))
     b1 = Basis(pb.sbasis.mesh, ElementTriP1(), quadrature=pb.sbasis.quadrature)
     m1 = project(b1, m[None])[:, 0]
@@ -182,7 +183,8 @@ def _project_stress(pb, sig_qp, ep_qp):
     mn[pb.sbasis.nodal_dofs[0]] = m1[b1.nodal_dofs[0]]
     mn[pb.sbasis.facet_dofs[0]] = 0.5 * (m1[b1.nodal_dofs[0][mesh.facets[0]]] + m1[b1.nodal_dofs[0][mesh.facets[1]]])
     stress = proj[:, :4]
-    stress[:, 0] += mn; stress[:, 1] += mn; stress[:, 3] += mn
+    for c in (0, 1, 3):
+        stress[:, c] += mn
     return stress, proj[:, 4]
 
 

@@ -114,8 +114,8 @@ def make_bc(spec: dict, part_names, path: str, periodic: bool) -> BoundaryCondit
     values = {}
     for key, val in spec.items():
         if key not in BC_KINDS[kind]:
-            raise SceneError(f"unknown key for boundary condition kind {kind!r}; allowed: "
-                             f"{sorted(BC_KINDS[kind] | {'kind', 'part'} | ({'free'} if kind == 'macro_strain' else set()))}",
+            allowed = BC_KINDS[kind] | {"kind", "part"} | ({"free"} if kind == "macro_strain" else set())
+            raise SceneError(f"unknown key for boundary condition kind {kind!r}; allowed: {sorted(allowed)}",
                              f"{path}.{key}")
         values[key] = check_number(val, f"{path}.{key}")
     if kind in ("displacement", "velocity", "traction", "macro_strain") and not values:

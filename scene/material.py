@@ -248,9 +248,11 @@ def _to_E_nu(g: dict, path: str) -> tuple[float, float]:
     elif "E" in g and "K" in g:
         E, nu = g["E"], 0.5 - g["E"] / (6 * g["K"])
     elif "nu" in g and "G" in g:
-        nu = g["nu"]; E = 2 * g["G"] * (1 + nu)
+        nu = g["nu"]
+        E = 2 * g["G"] * (1 + nu)
     elif "nu" in g and "K" in g:
-        nu = g["nu"]; E = 3 * g["K"] * (1 - 2 * nu)
+        nu = g["nu"]
+        E = 3 * g["K"] * (1 - 2 * nu)
     else:  # K and G
         K, G = g["K"], g["G"]
         E, nu = 9 * K * G / (3 * K + G), (3 * K - 2 * G) / (2 * (3 * K + G))

@@ -21,10 +21,15 @@ DEFAULT_ELEMENTS_PER_SIDE = 40      # dem.spacing = 0: this many elements across
 
 @dataclass(frozen=True)
 class Scene:
+    """A validated scene. The domain is filled with ``material`` (default the first material); each
+    region then overrides the material inside its shape, in the order given, so where two regions
+    overlap the later one wins (:meth:`overlapping_regions` finds such pairs and ``demfem check``
+    warns about them, see :func:`scene.support.warnings`)."""
+
     geometry: Shape
     materials: tuple                 # of Material; index 0 fills the domain unless ``material`` names another
     bcs: tuple = ()                  # of BoundaryCondition
-    regions: tuple = ()              # of Region (later regions override earlier ones)
+    regions: tuple = ()              # of Region; where regions overlap the LATER one gives the material
     loading: LoadingProgramme = field(default_factory=LoadingProgramme)
     physics: Physics = field(default_factory=Physics)
     dem: DemSettings = field(default_factory=DemSettings)
@@ -45,6 +50,16 @@ class Scene:
             if bc.kind != "macro_strain" and bc.part not in parts:
                 raise SceneError(f"unknown boundary part {bc.part!r}; this geometry has {sorted(parts)}",
                                  f"bc[{k}].part")
+        if not isinstance(self.name, str) or not self.name:
+            raise SceneError(f"the scene name must be a non-empty string, got {self.name!r}", "scene.name")
+        rnames = []
+        for k, reg in enumerate(self.regions):
+            if not isinstance(reg.name, str) or not reg.name:
+                raise SceneError(f"a region name must be a non-empty string, got {reg.name!r}", f"regions[{k}].name")
+            if reg.name in rnames:
+                raise SceneError(f"region name {reg.name!r} is used twice; region names must be unique",
+                                 f"regions[{k}].name")
+            rnames.append(reg.name)
         dom = None
         for k, reg in enumerate(self.regions):
             if reg.material not in names:
@@ -75,6 +90,18 @@ class Scene:
         for reg in self.regions:
             ids[reg.shape.contains(xy)] = self.material_index(reg.material)
         return ids
+
+    def overlapping_regions(self, rel_tol: float = 1e-9) -> list[tuple[str, str, float]]:
+        """Pairs of regions whose shapes overlap by more than ``rel_tol`` of the domain area:
+        ``(earlier name, later name, overlap area m^2)``; the later region's material wins there."""
+        shapes = [r.shape.to_shapely() for r in self.regions]
+        out = []
+        for i in range(len(shapes)):
+            for j in range(i + 1, len(shapes)):
+                area = shapes[i].intersection(shapes[j]).area
+                if area > rel_tol * self.geometry.area:
+                    out.append((self.regions[i].name, self.regions[j].name, float(area)))
+        return out
 
     def bcs_on(self, part: str):
         return [bc for bc in self.bcs if bc.part == part]
@@ -159,6 +186,9 @@ def scene_from_dict(d: dict, base_dir: Path | None = None) -> Scene:
             raise SceneError(f"a material name must be a non-empty string, got {mname!r}", f"{p}.name")
         if "hardening" in m:
             m["hardening"] = _table(m["hardening"], f"{p}.hardening")
+        if "fracture" in m:
+            raise SceneError(f"fracture is not implemented yet, got {m['fracture']!r}; allowed: no "
+                             "'fracture' key", f"{p}.fracture")
         mats.append(material(mname, path=p, **m))
 
     geo = _table(d.get("geometry"), "geometry")
@@ -176,7 +206,8 @@ def scene_from_dict(d: dict, base_dir: Path | None = None) -> Scene:
             raise SceneError("a region needs a 'material'", f"{p}.material")
         regions.append(Region(rname, make_shape(r, p), rmat))
 
-    bcs = tuple(make_bc(b, set(shape.parts), f"bc[{k}]", shape.periodic) for k, b in enumerate(_tables(d.get("bc"), "bc")))
+    bcs = tuple(make_bc(b, set(shape.parts), f"bc[{k}]", shape.periodic)
+                for k, b in enumerate(_tables(d.get("bc"), "bc")))
 
     load = _table(d.get("loading"), "loading")
     prog = load.pop("programme", [["ramp", 1.0, 1.0]])

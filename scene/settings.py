@@ -16,7 +16,12 @@ class Physics:
     plane: str = "strain"        # "strain" | "stress"
     thickness: float = 1.0       # m (out-of-plane size of the 2D body)
     plasticity: str = "auto"     # "auto" (on iff a material has a yield stress) | "off"
-    fracture: bool = False       # bond breaking (later issue); no contact search without it
+    fracture: bool = False       # bond breaking (later issue); true is refused: not implemented yet
+
+    def __post_init__(self):
+        if self.fracture is not False:
+            raise SceneError(f"fracture is not implemented yet, got {self.fracture!r}; allowed: false",
+                             "physics.fracture")
 
 
 @dataclass(frozen=True)
