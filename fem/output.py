@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scene.io import atomic_write, atomic_write_text
+from scene.io import atomic_write, atomic_write_text, remove_stale_temporaries
 
 
 def _atomic_write(path: Path, write):
@@ -54,9 +54,11 @@ def history_rows(history):
 
 
 def write(result, out_dir) -> dict:
-    """Write ``fem.vtu``, ``history.json`` and ``history.csv`` to ``out_dir``; returns the paths."""
+    """Write ``fem.vtu``, ``history.json`` and ``history.csv`` to ``out_dir`` (first removing the
+    temporary files an interrupted earlier write left there); returns the paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out)            # what a killed earlier write left behind
     paths = {"vtu": out / "fem.vtu", "json": out / "history.json", "csv": out / "history.csv"}
     write_vtu(result, paths["vtu"])
     doc = {"scene": result.scene.name, "converged": bool(result.converged), "message": result.message,
