@@ -134,10 +134,11 @@ def part_elements(packing: Packing, shape, tol: float = 0.6) -> dict:
     square lattice, when one of its missing lattice neighbours is cut off by P (the link from the
     centre to the neighbour's site, which lies outside the shape, leaves the shape through P).
     The second rule is what a fixed tolerance misses: a lattice anchored at the bounding box's
-    lower-left corner ends a hex row spacing ``sqrt(3)/2 d`` or less short of the opposite edge
-    (and an odd row up to ``d``), so with ``tol = 0.6`` a part could get no element at all
-    (``examples/uniaxial.toml``: top row 0.637 d below the top at d = 0.02 m, 0.849 d at
-    0.015 m; at 0.015 m only every other row reached the right edge). Elements on a corner
+    lower-left corner can end up to one hex row spacing ``sqrt(3)/2 d`` below the top edge and a
+    row's last element up to ``d`` short of the right edge, so with ``tol = 0.6`` a part could get
+    no element at all (``examples/uniaxial.toml``: top row 0.637 d below the top at d = 0.02 m,
+    0.849 d at 0.015 m; at 0.015 m only 39 of the 77 rows reached the right edge, the odd rows
+    ending 0.833 d short). Elements on a corner
     belong to both parts. Random packings use the distance rule on their clipped cells.
     """
     if shape.periodic:
