@@ -18,15 +18,11 @@ def unsupported(scene, solver: str) -> list[SceneError]:
     if solver not in SOLVERS:
         raise ValueError(f"solver must be one of {list(SOLVERS)}, got {solver!r}")
     out = []
-    if solver == "fem":
+    if solver == "fem":     # (a macro_strain outside a periodic cell is refused when the scene is read)
         if scene.geometry.periodic:
             out.append(SceneError("a periodic cell is not supported by the FEM solver (it has no periodic "
                                   "boundary conditions or macroscopic strain); run this scene with the DEM "
                                   "(--solver dem)", "geometry.kind"))
-        for k, bc in enumerate(scene.bcs):
-            if bc.kind == "macro_strain" and not scene.geometry.periodic:
-                out.append(SceneError("boundary condition kind 'macro_strain' is not supported by the FEM "
-                                      "solver; use 'displacement' on the parts", f"bc[{k}].kind"))
     return out
 
 
