@@ -11,104 +11,20 @@ thickness) and the distances ``qi``/``qj`` from each centre to the face along th
 
 Surface elements keep their full lattice cell (the missing neighbours are the free surface).
 Random packings (Voronoi tessellation of a random sequential disc packing) are built in
-:mod:`dem.packing_random`.
+:mod:`dem.packing_random`; the :class:`Packing` class itself lives in :mod:`dem.packing_base`.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
 import numpy as np
 
 from scene import SceneError
 
+from .packing_base import Packing, assemble_packing, morton_order
+from .packing_random import random_packing
 
-@dataclass
-class Packing:
-    x: np.ndarray          # (N, 2) initial centres, m
-    d: np.ndarray          # (N,) element size, m
-    area: np.ndarray       # (N,) cell area (per unit thickness), m^2
-    bi: np.ndarray         # (B,) int32 first element of each bond (bi < bj unless periodic image)
-    bj: np.ndarray         # (B,) int32 second element
-    S: np.ndarray          # (B,) face length (per unit thickness), m
-    qi: np.ndarray         # (B,) centre-of-i to face distance, m
-    qj: np.ndarray         # (B,) centre-of-j to face distance, m
-    shift: np.ndarray      # (B, 2) int periodic image of j relative to i (zeros if not periodic)
-    cell: np.ndarray | None = None   # (2,) periodic cell size, or None
-    kind: str = "hex"
-
-    def __post_init__(self):
-        n, b = len(self.x), len(self.bi)
-        self.x = np.ascontiguousarray(self.x, dtype=np.float64)
-        for name in ("d", "area"):
-            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.float64))
-            if getattr(self, name).shape != (n,):
-                raise ValueError(f"Packing.{name} must have shape ({n},)")
-        for name in ("S", "qi", "qj"):
-            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.float64))
-            if getattr(self, name).shape != (b,):
-                raise ValueError(f"Packing.{name} must have shape ({b},)")
-        self.bi = np.ascontiguousarray(self.bi, dtype=np.int32)
-        self.bj = np.ascontiguousarray(self.bj, dtype=np.int32)
-        self.shift = np.ascontiguousarray(np.reshape(self.shift, (b, 2)), dtype=np.int8)
-        if self.x.shape != (n, 2):
-            raise ValueError("Packing.x must have shape (N, 2)")
-        if n == 0:
-            raise SceneError("the packing has no elements: the spacing is too large for the geometry",
-                             "dem.spacing")
-        if b and (self.bi.min() < 0 or max(self.bi.max(), self.bj.max()) >= n or np.any(self.bi == self.bj)):
-            raise ValueError("Packing bonds reference missing elements or self-bonds")
-        if np.any(self.area <= 0) or np.any(self.d <= 0) or np.any(self.S <= 0) or \
-                np.any(self.qi <= 0) or np.any(self.qj <= 0):
-            raise ValueError("Packing geometry must be positive (area, d, S, qi, qj)")
-
-    @property
-    def n(self) -> int:
-        return len(self.x)
-
-    @property
-    def n_bonds(self) -> int:
-        return len(self.bi)
-
-    def bond_vectors(self) -> np.ndarray:
-        """Initial centre-to-centre vectors x_j - x_i (+ periodic image), shape (B, 2)."""
-        dx = self.x[self.bj] - self.x[self.bi]
-        if self.cell is not None:
-            dx = dx + self.shift * self.cell
-        return dx
-
-    def coordination(self) -> np.ndarray:
-        return np.bincount(self.bi, minlength=self.n) + np.bincount(self.bj, minlength=self.n)
-
-    def surface(self) -> np.ndarray:
-        """Elements with fewer bonds than the lattice's full coordination (free-surface layer)."""
-        full = {"hex": 6, "square": 4}.get(self.kind)
-        c = self.coordination()
-        if full is None:  # random: elements whose cell was clipped by the boundary
-            return self._clipped if hasattr(self, "_clipped") else np.zeros(self.n, bool)
-        return c < full
-
-    def geometric_identity_error(self) -> np.ndarray:
-        """Per element, || (1/A) sum_j q S n (x) n - I ||: zero for Voronoi cells of regular lattices."""
-        dx = self.bond_vectors()
-        r = np.linalg.norm(dx, axis=1)
-        nrm = dx / r[:, None]
-        t = np.zeros((self.n, 2, 2))
-        for q, idx in ((self.qi, self.bi), (self.qj, self.bj)):
-            w = (q * self.S)[:, None, None] * nrm[:, :, None] * nrm[:, None, :]
-            np.add.at(t, idx, w)
-        t /= self.area[:, None, None]
-        return np.linalg.norm(t - np.eye(2), axis=(1, 2))
-
-
-def morton_order(x: np.ndarray, h: float) -> np.ndarray:
-    """Permutation that sorts points along a Z-order curve of cell size ``h``."""
-    ij = np.floor((x - x.min(axis=0)) / h).astype(np.int64)
-    key = np.zeros(len(x), dtype=np.int64)
-    for bit in range(21):
-        key |= ((ij[:, 0] >> bit) & 1) << (2 * bit)
-        key |= ((ij[:, 1] >> bit) & 1) << (2 * bit + 1)
-    return np.argsort(key, kind="stable")
+__all__ = ["Packing", "assemble_packing", "lattice_packing", "make_packing", "morton_order",
+           "periodic_lattice", "random_packing"]
 
 
 def _lattice_points(kind: str, bbox, d: float):
@@ -136,22 +52,6 @@ def _lattice_bonds(kind: str, pts: np.ndarray, d: float):
     return pairs[r > 0.99 * d]
 
 
-def _finish(x, d, area, pairs, S, q, kind, cell=None, shift=None, order_h=None):
-    """Morton-order elements, sort bonds, build the Packing."""
-    perm = morton_order(x, order_h or float(np.min(d)))
-    inv = np.empty_like(perm)
-    inv[perm] = np.arange(len(perm))
-    x, d, area = x[perm], d[perm], area[perm]
-    a, b = inv[pairs[:, 0]], inv[pairs[:, 1]]
-    shift = np.zeros((len(a), 2), np.int8) if shift is None else np.asarray(shift, np.int8)
-    swap = a > b
-    a, b = np.where(swap, b, a), np.where(swap, a, b)
-    shift = np.where(swap[:, None], -shift, shift)
-    qa, qb = np.where(swap, q[1], q[0]), np.where(swap, q[0], q[1])
-    o = np.lexsort((b, a))
-    return Packing(x, d, area, a[o], b[o], S[o], qa[o], qb[o], shift[o], cell, kind)
-
-
 def lattice_packing(shape, kind: str, d: float) -> Packing:
     """Fill ``shape`` with a hex or square lattice of spacing ``d`` (centres inside the shape)."""
     if kind not in ("hex", "square"):
@@ -170,7 +70,7 @@ def lattice_packing(shape, kind: str, d: float) -> Packing:
     S = np.full(nb, d / math.sqrt(3) if kind == "hex" else d)
     A = math.sqrt(3) / 2 * d * d if kind == "hex" else d * d
     q = np.full((2, nb), d / 2)
-    return _finish(pts, np.full(len(pts), d), np.full(len(pts), A), pairs, S, q, kind)
+    return assemble_packing(pts, np.full(len(pts), d), np.full(len(pts), A), pairs, S, q, kind)
 
 
 def periodic_lattice(kind: str, width: float, height: float, d: float) -> Packing:
@@ -204,7 +104,7 @@ def periodic_lattice(kind: str, width: float, height: float, d: float) -> Packin
     S = np.full(nb, d / math.sqrt(3) if kind == "hex" else d)
     A = math.sqrt(3) / 2 * d * d if kind == "hex" else d * d
     q = np.full((2, nb), d / 2)
-    p = _finish(x, np.full(len(x), d), np.full(len(x), A), pairs, S, q, kind, cell=cell, shift=shift)
+    p = assemble_packing(x, np.full(len(x), d), np.full(len(x), A), pairs, S, q, kind, cell=cell, shift=shift)
     r = np.linalg.norm(p.bond_vectors(), axis=1)
     if not np.allclose(r, d, rtol=1e-9):
         raise AssertionError("periodic lattice construction produced a wrong bond length")
@@ -214,9 +114,55 @@ def periodic_lattice(kind: str, width: float, height: float, d: float) -> Packin
 def make_packing(scene) -> Packing:
     """The packing the scene's ``[dem]`` settings ask for."""
     s = scene.dem
-    d = s.spacing or scene.length_scale / 40.0
+    d = scene.dem_spacing
     if s.packing == "random":
-        from .packing_random import random_packing
-
         return random_packing(scene.geometry, d, s.dispersion, s.seed)
     return lattice_packing(scene.geometry, s.packing, d)
+
+
+# Unit vectors to the lattice neighbours (hex rows run along x).
+LATTICE_DIRECTIONS = {
+    "hex": np.array([[math.cos(a), math.sin(a)] for a in np.arange(6) * math.pi / 3]),
+    "square": np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]),
+}
+
+
+def part_elements(packing: Packing, shape, tol: float = 0.6) -> dict:
+    """Elements lying on each named boundary part of ``shape``: ``{part name: element indices}``.
+
+    A surface element lies on part P when its centre is within ``tol * d`` of P or, on a hex or
+    square lattice, when one of its missing lattice neighbours is cut off by P (the link from the
+    centre to the neighbour's site, which lies outside the shape, leaves the shape through P).
+    The second rule is what a fixed tolerance misses: a lattice anchored at the bounding box's
+    lower-left corner can end up to one hex row spacing ``sqrt(3)/2 d`` below the top edge and a
+    row's last element up to ``d`` short of the right edge, so with ``tol = 0.6`` a part could get
+    no element at all (``examples/uniaxial.toml``: top row 0.637 d below the top at d = 0.02 m,
+    0.849 d at 0.015 m; at 0.015 m only 39 of the 77 rows reached the right edge, the odd rows
+    ending 0.833 d short). Elements on a corner
+    belong to both parts. Random packings use the distance rule on their clipped cells.
+    """
+    if shape.periodic:
+        return {}
+    x, d = packing.x, packing.d
+    surface = packing.surface()
+    names = list(shape.parts)
+    near = np.column_stack([surface & (shape.parts[n].distance(x) <= tol * d) for n in names]) \
+        if names else np.zeros((packing.n, 0), bool)
+    dirs = LATTICE_DIRECTIONS.get(packing.kind)
+    if dirs is not None and names:
+        el = np.flatnonzero(surface)
+        a = np.repeat(x[el], len(dirs), axis=0)
+        step = np.tile(dirs, (len(el), 1)) * np.repeat(d[el], len(dirs))[:, None]
+        owner = np.repeat(el, len(dirs))
+        cut = ~shape.contains(a + step, tol=1e-9 * np.repeat(d[el], len(dirs)).min())
+        a, step, owner = a[cut], step[cut], owner[cut]
+        lo, hi = np.zeros(len(a)), np.ones(len(a))
+        inside = shape.contains(a, tol=1e-9 * (d.min()))
+        a, step, owner, lo, hi = a[inside], step[inside], owner[inside], lo[inside], hi[inside]
+        for _ in range(40):                       # bisection for where the link leaves the shape
+            mid = 0.5 * (lo + hi)
+            ok = shape.contains(a + mid[:, None] * step)
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        k, _ = shape.nearest_part(a + hi[:, None] * step)
+        near[owner, k] = True
+    return {n: np.flatnonzero(near[:, j]) for j, n in enumerate(names)}

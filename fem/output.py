@@ -1,37 +1,27 @@
 """Result files: ``fem.vtu`` (nodal fields, P2 nodes as triangle6 cells), ``history.json`` and
 ``history.csv`` (load factor and reactions per increment). Every file is written to a temporary
-name in the same folder and moved into place with ``os.replace``, so readers never see half a file.
+name in the same folder and moved into place with ``os.replace``, so readers never see half a file
+(:mod:`scene.io`: the user's umask, no temporary file left on a failure).
 """
 from __future__ import annotations
 
 import csv
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from scene.io import atomic_write, atomic_write_text, remove_stale_temporaries
+
 
 def _atomic_write(path: Path, write):
-    """Call ``write(tmp_path)`` then atomically replace ``path`` with the result."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    """Call ``write(tmp_path)`` then atomically replace ``path`` with the result (:func:`scene.io.atomic_write`)."""
+    atomic_write(path, write, mode=None)
 
 
 def _atomic_text(path: Path, text: str):
-    def w(tmp):
-        with open(tmp, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-    _atomic_write(path, w)
+    atomic_write_text(path, text)
 
 
 def write_vtu(result, path):
@@ -64,9 +54,11 @@ def history_rows(history):
 
 
 def write(result, out_dir) -> dict:
-    """Write ``fem.vtu``, ``history.json`` and ``history.csv`` to ``out_dir``; returns the paths."""
+    """Write ``fem.vtu``, ``history.json`` and ``history.csv`` to ``out_dir`` (first removing the
+    temporary files an interrupted earlier write left there); returns the paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out)            # what a killed earlier write left behind
     paths = {"vtu": out / "fem.vtu", "json": out / "history.json", "csv": out / "history.csv"}
     write_vtu(result, paths["vtu"])
     doc = {"scene": result.scene.name, "converged": bool(result.converged), "message": result.message,
