@@ -203,9 +203,31 @@ def test_parser_reads_defaults_of_commented_tables_and_kinds():
 
 
 # --------------------------------------------------------------------------- tests: length, links
+TOP_COMMANDS = [
+    'python3 -m venv .venv && . .venv/bin/activate && pip install . && demfem verify --quick',
+    'pip install ".[test]" && python -m pytest',
+]
+
+
+def check_length(text: str) -> int:
+    n = len(text.splitlines())
+    if n > MAX_LINES:
+        raise AssertionError(f"README has {n} lines; the user's guide keeps to {MAX_LINES} (move detail to docs/)")
+    return n
+
+
 def test_readme_is_at_most_300_lines():
-    n = len(README.read_text().splitlines())
-    assert n <= MAX_LINES, f"README has {n} lines; the user's guide keeps to {MAX_LINES} (move detail to docs/)"
+    text = README.read_text()
+    check_length(text)
+    with pytest.raises(AssertionError, match="301 lines"):
+        check_length(text + "\n" * (MAX_LINES + 1 - len(text.splitlines())))
+
+
+def test_the_two_commands_open_the_readme():
+    """CI and the lead run exactly these two lines; their measured times follow them."""
+    m = re.match(r"# demfem\n\n```bash\n(.*?)\n```\n", README.read_text(), re.DOTALL)
+    assert m, "README must open with '# demfem' and a bash block of the two commands"
+    assert m.group(1).splitlines() == TOP_COMMANDS
 
 
 def _slug(heading: str) -> str:
@@ -299,12 +321,18 @@ def _script_options(module: str) -> set[str]:
     return set(re.findall(r"(?<![\w-])(--[a-z][a-z-]*)", buf.getvalue()))
 
 
-def check_options(text: str) -> int:
-    """Every --option of the usage block exists for its subcommand: ``run``, ``check`` and
-    ``report`` in the CLI parser; ``verify`` in ``benchmarks.verify``'s parser (which ``demfem
-    verify`` shares once issue 11 is merged); ``bench dem`` / ``bench fem`` in the scripts they run."""
-    from benchmarks.verify import build_parser as verify_parser
+def _verify_options() -> set[str]:
+    """Options of ``python -m benchmarks.verify``, which ``demfem verify`` passes on (issue 11 makes
+    the two one parser; until then the CLI's own verify parser lacks some of them)."""
+    from benchmarks import verify
 
+    build = getattr(verify, "build_parser", None)
+    return set(build()._option_string_actions) if build else set()
+
+
+def check_options(text: str) -> int:
+    """Every --option of the usage block exists for its subcommand: in the CLI parser (``verify``:
+    or in ``benchmarks.verify``'s parser); ``bench dem`` / ``bench fem``: in the scripts they run."""
     subs, n = _subparsers(), 0
     scripts = {"dem": "benchmarks.dem_speed", "fem": "benchmarks.fem_speed"}
     for line in _usage_lines(text):
@@ -313,7 +341,7 @@ def check_options(text: str) -> int:
         if sub == "bench":
             known = _script_options(scripts[words[2]])
         else:
-            known = set((verify_parser() if sub == "verify" else subs[sub])._option_string_actions)
+            known = set(subs[sub]._option_string_actions) | (_verify_options() if sub == "verify" else set())
         for opt in re.findall(r"(?<![\w-])(--[a-z][a-z-]*)", line):
             n += 1
             if opt not in known:
