@@ -373,3 +373,35 @@ def test_an_unknown_subcommand_or_option_fails_the_check():
         check_options(text.replace("demfem report DIR", "demfem report DIR [--no-such-option]", 1))
     with pytest.raises(AssertionError, match="--no-such-size"):
         check_options(text.replace("demfem bench dem [--sizes", "demfem bench dem [--no-such-size", 1))
+
+
+# --------------------------------------------------------------------------- tests: the Python quick start
+def check_python_block(text: str) -> int:
+    """The quick start's Python block compiles and every name it imports exists (running it takes
+    a DEM and a FEM solve: the example tests do that)."""
+    import ast
+    import importlib
+
+    m = re.search(r"```python\n(.*?)```", text, re.DOTALL)
+    if not m:
+        raise AssertionError("README: no ```python block (the quick start)")
+    tree = ast.parse(m.group(1))
+    n = 0
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                importlib.import_module(a.name)
+                n += 1
+        elif isinstance(node, ast.ImportFrom):
+            mod = importlib.import_module(node.module)
+            for a in node.names:
+                if not hasattr(mod, a.name):
+                    raise AssertionError(f"README's quick start imports {a.name!r} from {node.module}, which has no such name")
+                n += 1
+    return n
+
+
+def test_python_quick_start_imports_exist():
+    assert check_python_block(README.read_text()) >= 4
+    with pytest.raises(AssertionError, match="no_such_name"):
+        check_python_block(README.read_text().replace("import surface_layers", "import no_such_name", 1))
