@@ -237,28 +237,47 @@ def _slug(heading: str) -> str:
     return s.replace(" ", "-")
 
 
-def doc_links(text: str) -> list[tuple[str, str]]:
-    """(path, anchor) of every relative link to docs/ in ``text``."""
-    return [(m.group(1), m.group(2) or "") for m in re.finditer(r"\]\((docs/[^)#\s]+)(?:#([^)\s]+))?\)", text)]
+def _headings(path: Path) -> set[str]:
+    body = re.sub(r"```.*?```", "", path.read_text(), flags=re.DOTALL)   # no '# comments' of code blocks
+    return {_slug(h) for h in re.findall(r"^#+\s+(.*)$", body, re.MULTILINE)}
 
 
-def check_links(text: str, root: Path = ROOT) -> int:
-    links = doc_links(text)
+def page_links(text: str) -> list[tuple[str, str]]:
+    """(path, anchor) of every relative Markdown link or image in ``text`` (web links left out)."""
+    out = []
+    for m in re.finditer(r"\]\(([^)\s]+)\)", text):
+        target = m.group(1)
+        if re.match(r"[a-z]+:", target):
+            continue
+        path, _, anchor = target.partition("#")
+        out.append((path, anchor))
+    return out
+
+
+def check_links(text: str, base: Path = ROOT, page: Path = README) -> int:
+    """Every relative link of ``text`` (a page in folder ``base``) names an existing file and, with
+    ``#anchor``, an existing heading of that Markdown page."""
+    links = page_links(text)
     for path, anchor in links:
-        target = root / path
+        target = (base / path) if path else page
         if not target.is_file():
-            raise AssertionError(f"README links to {path}, which does not exist")
-        if anchor and target.suffix == ".md":
-            slugs = {_slug(h) for h in re.findall(r"^#+\s+(.*)$", target.read_text(), re.MULTILINE)}
-            if anchor not in slugs:
-                raise AssertionError(f"README links to {path}#{anchor}, but {path} has no such heading")
+            raise AssertionError(f"{page.name} links to {path}, which does not exist")
+        if anchor and target.suffix == ".md" and anchor not in _headings(target):
+            raise AssertionError(f"{page.name} links to {path}#{anchor}, but {target.name} has no such heading")
     return len(links)
 
 
 def test_every_linked_doc_exists():
-    assert check_links(README.read_text()) >= 5
+    text = README.read_text()
+    assert check_links(text) >= 5
     for need in ("docs/model.md", "docs/verification.md", "docs/performance.md"):
-        assert need in README.read_text(), f"README does not link {need}"
+        assert f"]({need}" in text, f"README does not link {need}"
+
+
+def test_links_between_the_docs_pages_hold():
+    pages = sorted((ROOT / "docs").glob("*.md"))
+    assert {p.name for p in pages} >= {"model.md", "verification.md", "performance.md"}
+    assert sum(check_links(p.read_text(), p.parent, p) for p in pages) >= 5
 
 
 def test_a_broken_link_fails_the_check():
@@ -267,6 +286,9 @@ def test_a_broken_link_fails_the_check():
         check_links(text + "\n[x](docs/no-such-page.md)\n")
     with pytest.raises(AssertionError, match="no such heading"):
         check_links(text + "\n[x](docs/model.md#no-such-heading)\n")
+    model = ROOT / "docs" / "model.md"
+    with pytest.raises(AssertionError, match="no such heading"):
+        check_links(model.read_text() + "\n[x](verification.md#nowhere)\n", model.parent, model)
 
 
 def test_no_link_outside_the_repository():
