@@ -93,23 +93,42 @@ class Model:
         a = self.shear_scale
         return np.sqrt(En * (3 + a) / 4 / rho), np.sqrt(En * (1 + a) / 4 / rho)
 
-    def critical_dt(self) -> float:
-        """Critical time step of the leapfrog integrator with element rotations (J = m d^2/8).
+    def critical_dt(self, damping_local: float = 0.0) -> float:
+        """Critical time step estimate of the leapfrog integrator with element rotations
+        (J = m d^2/8) and Cundall local damping ``damping_local`` (alpha in [0, 1]).
 
-        Measured by ``tests/test_dem_stability.py`` on hex, square and random packings for
-        -0.99 <= nu <= 0.499, plane strain and plane stress: the highest mode is rotational,
-        dt_c = 0.352 r/c_s on the lattices (0.51 r/c_s random), unless the P-wave bound
-        1.41 r/c_p is smaller (plane strain, nu -> 1/2). Here r is the shortest of the bond length
-        and both element sizes, c_s and c_p the larger speeds of the two elements."""
+        ``dt = 1/sqrt(1 + alpha) * ((C_s r/c_s)^-6 + (C_p r/c_p)^-6)^(-1/6)``, r the shortest of
+        the bond length and both element sizes, c_s and c_p the larger speeds of the two elements,
+        minimised over bonds. Constants (C_s, C_p) per packing: hex (0.35, 1.5), square
+        (0.35, 1.35), random (0.45, 1.6). Measured (tests/test_dem_stability.py, bisection on
+        blow-up to 2 %, free 1 m squares of 8-10 elements across; stable lower bounds): the top
+        mode is rotational, 0.355 r/c_s on both lattices, until the P-wave mode takes over in
+        plane strain as nu -> 1/2: 1.57 r/c_p (hex) and 1.42 r/c_p (square) at nu = 0.499,
+        1.49-1.55 (hex) and 1.33-1.39 (square) for nu = 0.47-0.49, where both modes are close and
+        the step lies below the smaller of the two bounds (hence the 6-norm, not the minimum).
+        Random packings (dispersion 0.2): 0.47-0.55 r/c_s over seeds 0-3 and 57-204 elements
+        (r the shortest bond there), 1.85 r/c_p at nu = 0.499 plane strain (one packing).
+        Local damping multiplies the restoring force of the alternating top mode by up to
+        1 + alpha, so the step shrinks by 1/sqrt(1 + alpha): measured 0.768 of the undamped step
+        at alpha = 0.7 on all three packings (1/sqrt(1.7) = 0.767). Over the test's 48 cases
+        (3 packings, nu in {-0.99, 0, 0.3, 0.499}, both plane states, alpha 0 and 0.7) the
+        estimate is 0.80-0.99 of the measured stable step. A Voronoi packing of regular points
+        (``periodic_voronoi_packing``) counts as random: its estimate can exceed the lattice's
+        true step by up to 0.45/0.355 (dt_safety = 0.8 brings the automatic step back below it)."""
         p = self.packing
         if p.n_bonds == 0:
             return 1.0
+        # (C_s, C_p) per packing; the pair-wise baseline (not measured here) keeps the former
+        # lattice constants on every packing
+        constants = {"hex": (0.35, 1.5), "square": (0.35, 1.35), "random": (0.45, 1.6)}
+        cs_k, cp_k = constants.get(p.kind, constants["random"]) if self.many_body else (0.35, 1.4)
         r = np.linalg.norm(p.bond_vectors(), axis=1)
         r = np.minimum(r, np.minimum(p.d[p.bi], p.d[p.bj]))
         cp, cs = self.wave_speeds()
         cpb = np.maximum(cp[p.bi], cp[p.bj])
         csb = np.maximum(cs[p.bi], cs[p.bj])
-        return float(np.min(np.minimum(0.35 * r / csb, 1.4 * r / cpb)))
+        dt = ((cs_k * r / csb) ** -6 + (cp_k * r / cpb) ** -6) ** (-1.0 / 6.0)
+        return float(np.min(dt)) / math.sqrt(1.0 + damping_local)
 
 
 def build_model(scene, packing: Packing) -> Model:

@@ -58,10 +58,9 @@ class Simulation:
         self.x0 = self.packing.x.copy()
         d = scene.dem
         self.damp_local = d.damping_coefficient if d.damping == "local" else 0.0
-        # local (Cundall) damping lowers the stable step: measured on the Lame scene 0.97 / 0.89 /
-        # 0.83 / 0.78 / 0.74 of the undamped one for alpha = 0.1 / 0.3 / 0.5 / 0.7 / 0.9;
-        # 1 / (1 + alpha) bounds it from below
-        self.dt_critical = self.model.critical_dt() / (1.0 + self.damp_local)
+        # critical step estimate, local (Cundall) damping included (1/sqrt(1 + alpha), measured by
+        # tests/test_dem_stability.py; see Model.critical_dt)
+        self.dt_critical = self.model.critical_dt(self.damp_local)
         self.dt = self._choose_dt(dt)
         self.history = History()
         self.damp_visc = 0.0
