@@ -100,19 +100,23 @@ class Model:
         ``dt = 1/sqrt(1 + alpha) * ((C_s r/c_s)^-6 + (C_p r/c_p)^-6)^(-1/6)``, r the shortest of
         the bond length and both element sizes, c_s and c_p the larger speeds of the two elements,
         minimised over bonds. Constants (C_s, C_p) per packing: hex (0.35, 1.5), square
-        (0.35, 1.35), random (0.45, 1.6). Measured (tests/test_dem_stability.py, bisection on
-        blow-up to 2 %, free 1 m squares of 8-10 elements across; stable lower bounds): the top
-        mode is rotational, 0.355 r/c_s on both lattices, until the P-wave mode takes over in
-        plane strain as nu -> 1/2: 1.57 r/c_p (hex) and 1.42 r/c_p (square) at nu = 0.499,
-        1.49-1.55 (hex) and 1.33-1.39 (square) for nu = 0.47-0.49, where both modes are close and
-        the step lies below the smaller of the two bounds (hence the 6-norm, not the minimum).
-        Random packings (dispersion 0.2): 0.47-0.55 r/c_s over seeds 0-3 and 57-204 elements
-        (r the shortest bond there), 1.85 r/c_p at nu = 0.499 plane strain (one packing).
-        Local damping multiplies the restoring force of the alternating top mode by up to
-        1 + alpha, so the step shrinks by 1/sqrt(1 + alpha): measured 0.768 of the undamped step
-        at alpha = 0.7 on all three packings (1/sqrt(1.7) = 0.767). Over the test's 48 cases
-        (3 packings, nu in {-0.99, 0, 0.3, 0.499}, both plane states, alpha 0 and 0.7) the
-        estimate is 0.80-0.99 of the measured stable step. A Voronoi packing of regular points
+        (0.35, 1.35), random (0.45, 1.6). Measured by bisection on blow-up (free 1 m squares, no
+        loads, a seeded random velocity field; stable lower bounds, 2 % bisection width in
+        tests/test_dem_stability.py, 0.3 % in the larger runs): the top mode is rotational,
+        0.356 r/c_s on both lattices at 8 elements across, 0.354-0.355 at 16, 0.353-0.354 at 32; in plane
+        strain as nu -> 1/2 the P-wave mode takes over: at nu = 0.499 1.58 (hex) and 1.43
+        (square) r/c_p at 8 across, 1.61 and 1.41 at 32; for nu = 0.46-0.49, where both modes are
+        close, the step lies below the smaller of the two bounds (square, nu = 0.47, 32 across:
+        1.33 r/c_p against 1.48 and 1.41), hence the 6-norm rather than the minimum. Random
+        packings (dispersion 0.2, r their shortest bond): 0.47-0.55 r/c_s over seeds 0-3 at
+        57-204 elements, 0.57 and 0.53 at 416 and 967 elements; 1.82-1.95 r/c_p at nu = 0.499
+        plane strain (seeds 0-3, about 100 elements). Local damping multiplies the restoring
+        force of the alternating top mode by up to 1 + alpha, so the step shrinks by
+        1/sqrt(1 + alpha): measured 0.767 of the undamped step at alpha = 0.7 on all three packings
+        (1/sqrt(1.7) = 0.767), and the estimate stays 0.91-0.98 of the measured step at alpha =
+        0.3 and 1. Over the test's 48 cases (3 packings, nu in {-0.99, 0, 0.3, 0.499}, both plane
+        states, alpha 0 and 0.7) the estimate is 0.866-0.982 of the measured stable step; in the
+        larger runs above 0.79-0.99. A Voronoi packing of regular points
         (``periodic_voronoi_packing``) counts as random: its estimate can exceed the lattice's
         true step by up to 0.45/0.355 (dt_safety = 0.8 brings the automatic step back below it)."""
         p = self.packing
