@@ -95,44 +95,58 @@ class Model:
 
     def critical_dt(self, damping_local: float = 0.0) -> float:
         """Critical time step estimate of the leapfrog integrator with element rotations
-        (J = m d^2/8) and Cundall local damping ``damping_local`` (alpha in [0, 1]).
+        (J = m d^2/8) and Cundall local damping ``damping_local`` (alpha in [0, 1]), for the
+        many-body model with the stable mean-stress scheme:
 
-        ``dt = 1/sqrt(1 + alpha) * ((C_s r/c_s)^-6 + (C_p r/c_p)^-6)^(-1/6)``, r the shortest of
-        the bond length and both element sizes, c_s and c_p the larger speeds of the two elements,
-        minimised over bonds. Constants (C_s, C_p) per packing: hex (0.35, 1.5), square
-        (0.35, 1.35), random (0.45, 1.6). Measured by bisection on blow-up (free 1 m squares, no
-        loads, a seeded random velocity field; stable lower bounds, 2 % bisection width in
-        tests/test_dem_stability.py, 0.3 % in the larger runs): the top mode is rotational,
-        0.356 r/c_s on both lattices at 8 elements across, 0.354-0.355 at 16, 0.353-0.354 at 32; in plane
-        strain as nu -> 1/2 the P-wave mode takes over: at nu = 0.499 1.58 (hex) and 1.43
-        (square) r/c_p at 8 across, 1.61 and 1.41 at 32; for nu = 0.46-0.49, where both modes are
-        close, the step lies below the smaller of the two bounds (square, nu = 0.47, 32 across:
-        1.33 r/c_p against 1.48 and 1.41), hence the 6-norm rather than the minimum. Random
-        packings (dispersion 0.2, r their shortest bond): 0.47-0.55 r/c_s over seeds 0-3 at
-        57-204 elements, 0.57 and 0.53 at 416 and 967 elements; 1.82-1.95 r/c_p at nu = 0.499
-        plane strain (seeds 0-3, about 100 elements). Local damping multiplies the restoring
-        force of the alternating top mode by up to 1 + alpha, so the step shrinks by
-        1/sqrt(1 + alpha): measured 0.767 of the undamped step at alpha = 0.7 on all three packings
-        (1/sqrt(1.7) = 0.767), and the estimate stays 0.91-0.98 of the measured step at alpha =
-        0.3 and 1. Over the test's 48 cases (3 packings, nu in {-0.99, 0, 0.3, 0.499}, both plane
-        states, alpha 0 and 0.7) the estimate is 0.866-0.982 of the measured stable step; in the
-        larger runs above 0.79-0.99. A Voronoi packing of regular points
-        (``periodic_voronoi_packing``) counts as random: its estimate can exceed the lattice's
-        true step by up to 0.45/0.355 (dt_safety = 0.8 brings the automatic step back below it)."""
+        ``dt = min over bonds ((0.35 r/c_s)^-6 + (C_p r/c_p)^-6)^(-1/6) / sqrt(1 + alpha)``,
+
+        r = sqrt(d_i d_j) the geometric mean of the two element sizes, c_s and c_p the larger
+        speeds of the two elements, C_p = 1.5 on hex lattices and 1.25 on all other packings.
+        Measured by bisection on blow-up (free 1 m squares, no loads, a seeded random velocity
+        field; stable lower bounds, 1-2 % bisection width as in tests/test_dem_stability.py, 0.3 %
+        where noted):
+
+        * the top mode is rotational: 0.356 r/c_s on hex and square lattices at 8 elements
+          across, 0.354-0.355 at 16 and 0.353-0.354 at 32 (0.3 %), i.e. 2/omega with
+          omega^2 = 32 c_s^2/d^2 of an element turning against its neighbours; random packings
+          (dispersion 0.2, seeds 0-3, 57-967 elements) 0.374-0.403 r/c_s; the periodic Voronoi
+          packing of two square grids of size ratio 5 in tests/test_dem_extremes.py 0.352 r/c_s.
+          The element sizes, not the bond length, set it: the same random packings measured
+          0.47-0.57 of their shortest bond / c_s, too wide a spread for one constant.
+        * in plane strain as nu -> 1/2 the P-wave mode takes over; at nu = 0.499: hex 1.56-1.58 r/c_p
+          (8 across) and 1.61 (32, 0.3 %), square 1.43 and 1.41, random 1.42-1.45 (seeds 0-3,
+          about 100 elements) and 1.30-1.50 (7 packings of 196-967 elements, 0.3 %). For nu = 0.46-0.49, where both modes are close, the step lies below the
+          smaller of the two bounds (square, nu = 0.47, 32 across: 1.33 r/c_p against 1.48 and
+          1.41), hence the 6-norm rather than the minimum.
+        * local damping multiplies the restoring force of the alternating top mode by up to
+          1 + alpha, so the step shrinks by 1/sqrt(1 + alpha): measured 0.767 of the undamped
+          step at alpha = 0.7 on all three packings (1/sqrt(1.7) = 0.767); the estimate is
+          0.91-0.98 of the measured step at alpha = 0.3 and 1.
+
+        Over the test's 48 cases (hex, square, random; nu in {-0.99, 0, 0.3, 0.499}; plane strain
+        and stress; alpha 0 and 0.7) the estimate is 0.866-0.982 of the measured stable step, in
+        the larger runs 0.83-0.99.
+
+        The pair-wise baseline and the lagged (paper's) mean-stress scheme keep the former
+        estimate ``min(0.35 r/c_s, 1.4 r/c_p) / (1 + alpha)`` with r the shortest of the bond
+        length and both element sizes. Neither is covered by the test; the lagged scheme measured
+        far lower steps (plane strain, undamped, 8 across: 0.115 (hex) and 0.108 (square) r/c_s at
+        nu = 0.3, 0.046 (hex) at nu = 0.45), below this estimate too."""
         p = self.packing
         if p.n_bonds == 0:
             return 1.0
-        # (C_s, C_p) per packing; the pair-wise baseline (not measured here) keeps the former
-        # lattice constants on every packing
-        constants = {"hex": (0.35, 1.5), "square": (0.35, 1.35), "random": (0.45, 1.6)}
-        cs_k, cp_k = constants.get(p.kind, constants["random"]) if self.many_body else (0.35, 1.4)
-        r = np.linalg.norm(p.bond_vectors(), axis=1)
-        r = np.minimum(r, np.minimum(p.d[p.bi], p.d[p.bj]))
         cp, cs = self.wave_speeds()
         cpb = np.maximum(cp[p.bi], cp[p.bj])
         csb = np.maximum(cs[p.bi], cs[p.bj])
-        dt = ((cs_k * r / csb) ** -6 + (cp_k * r / cpb) ** -6) ** (-1.0 / 6.0)
-        return float(np.min(dt)) / math.sqrt(1.0 + damping_local)
+        if self.many_body and not self.lagged:
+            r = np.sqrt(p.d[p.bi] * p.d[p.bj])
+            c_p = 1.5 if p.kind == "hex" else 1.25  # the P-wave constant: hex lattices, all others
+            dt = ((0.35 * r / csb) ** -6 + (c_p * r / cpb) ** -6) ** (-1.0 / 6.0)
+            return float(np.min(dt)) / math.sqrt(1.0 + damping_local)
+        # the pair-wise baseline and the lagged scheme keep the former estimate (see above)
+        r = np.linalg.norm(p.bond_vectors(), axis=1)
+        r = np.minimum(r, np.minimum(p.d[p.bi], p.d[p.bj]))
+        return float(np.min(np.minimum(0.35 * r / csb, 1.4 * r / cpb))) / (1.0 + damping_local)
 
 
 def build_model(scene, packing: Packing) -> Model:

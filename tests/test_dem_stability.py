@@ -5,23 +5,27 @@ plane stress; local damping 0 and 0.7) a free 1 m square is given a small random
 (every mode excited, translations and rotations) and run without loads; a step is unstable when
 the kinetic energy grows by 1e6 within ``STEPS`` steps (or the kernel's runaway check raises
 SimulationError). Bisection on that criterion, bracketed by the estimate and the estimate / 0.75,
-narrows the critical step to a relative width of 2 %. The automatic step estimate
+narrows the critical step to a relative width of 1 %. The automatic step estimate
 ``Simulation.dt_critical`` (what dt = 0 scales by dt_safety) must be at most the largest stable
 step found and at least 0.75 of it. ``python -m pytest tests/test_dem_stability.py -s`` prints the
-measured table.
+measured table (in units of r/c_s, r = min sqrt(d_i d_j) over the bonds, the estimate's r).
+The many-body model with the stable mean-stress scheme (the default) is measured; the pair-wise
+baseline and the lagged scheme keep the former estimate (see ``Model.critical_dt``).
 """
 import math
 
 import numpy as np
 import pytest
 
+from dem.homogeneous import periodic_scene
 from dem.packing import make_packing
+from dem.packing_random import periodic_voronoi_packing
 from dem.simulation import Simulation, SimulationError
 from scene import DemSettings, Physics, Rectangle, Scene, material
 
 STEPS = 800        # steps per trial: an unstable mode 1 % above the limit grows by far more than 1e6
 GROWTH = 1e6       # kinetic-energy growth that marks a trial unstable
-WIDTH = 1.02       # bisection stops at hi / lo <= WIDTH
+WIDTH = 1.01       # bisection stops at hi / lo <= WIDTH
 LOWER = 0.75       # estimate / measured must lie in [LOWER, 1]
 ACROSS = {"hex": 8, "square": 8, "random": 10}  # elements across the 1 m square
 
@@ -102,9 +106,8 @@ def _print_table():
 
 
 def _r_over_cs(scene, packing):
-    """The unit r/c_s of the estimate (r its shortest bond length or element size)."""
-    r = np.linalg.norm(packing.bond_vectors(), axis=1)
-    r = np.minimum(r, np.minimum(packing.d[packing.bi], packing.d[packing.bj])).min()
+    """The unit r/c_s of the estimate: r = min sqrt(d_i d_j) over the bonds."""
+    r = np.sqrt(packing.d[packing.bi] * packing.d[packing.bj]).min()
     m = scene.materials[0]
     return r / math.sqrt(m.G / m.rho)
 
@@ -141,6 +144,50 @@ def test_check_fails_on_a_wrong_estimate():
         assert_estimate_safe_and_tight(0.6 * estimate, lo, "0.6x")
     # and the blow-up criterion itself: 1.5x the estimate is unstable, the estimate is not
     assert unstable(sc, p, 1.5 * estimate) and not unstable(sc, p, estimate)
+
+
+def _former_estimate(scene, packing, alpha):
+    """The estimate before this test existed: min(0.35 r/c_s, 1.4 r/c_p) / (1 + alpha), r the
+    shortest of the bond length and both element sizes."""
+    m = scene.materials[0]
+    r = np.linalg.norm(packing.bond_vectors(), axis=1)
+    r = np.minimum(r, np.minimum(packing.d[packing.bi], packing.d[packing.bj])).min()
+    c_s, c_p = math.sqrt(m.G / m.rho), math.sqrt(m.p_wave_modulus(scene.physics.plane) / m.rho)
+    return min(0.35 * r / c_s, 1.4 * r / c_p) / (1.0 + alpha)
+
+
+@pytest.mark.parametrize("kind, alpha", [("random", 0.0), ("hex", 0.7)])
+def test_check_fails_on_the_former_estimate(kind, alpha):
+    """The former estimate is rejected as too small: random packings (0.71 of the measured step,
+    its r the shortest bond) and the 1/(1 + alpha) damping factor (0.757 on the lattices at
+    alpha = 0.7; here with nu = 0.499 in plane strain, where its P-wave constant adds to it)."""
+    nu = 0.3 if kind == "random" else 0.499
+    sc = stability_scene(kind, nu, "strain", alpha)
+    p = make_packing(sc)
+    lo, _ = measure_critical_dt(sc, p, Simulation(sc, p).dt_critical)
+    old = _former_estimate(sc, p, alpha)
+    print(f"former estimate, {kind}, nu = {nu}, alpha = {alpha}: {old / lo:.3f} of the measured step")
+    with pytest.raises(AssertionError, match=r"allowed 0.75..1"):
+        assert_estimate_safe_and_tight(old, lo, f"former estimate, {kind}")
+
+
+def test_voronoi_packing_of_two_square_grids():
+    """A periodic Voronoi packing (counted as random) of a coarse and a fine square grid, size
+    ratio 5 (the kind of packing of tests/test_dem_extremes.py): the estimate, set by the fine
+    grid's element size, stays within [0.75, 1] of the measured step."""
+    h, W = 0.04, 1.0
+    xs_c, ys_c = np.arange(5 * h / 2, 0.5, 5 * h), np.arange(5 * h / 2, W, 5 * h)
+    xs_f, ys_f = np.arange(0.5 + h / 2, W, h), np.arange(h / 2, W, h)
+    pts = np.vstack([np.array(np.meshgrid(xs_c, ys_c)).reshape(2, -1).T,
+                     np.array(np.meshgrid(xs_f, ys_f)).reshape(2, -1).T])
+    p = periodic_voronoi_packing(pts, (W, W))
+    p.d = np.where(p.x[:, 0] < 0.5, 5 * h, h)
+    m = material(rho=2000.0, E=70e9, nu=0.3)
+    sc = periodic_scene(m, "strain", (0.0, 0.0, 0.0), n_cells=25, damping="none", force_dt=True)
+    estimate = Simulation(sc, p).dt_critical
+    lo, hi = measure_critical_dt(sc, p, estimate)
+    TABLE.append(("2 grids", 0.3, "strain", 0.0, p.n, lo, hi, estimate, _r_over_cs(sc, p)))
+    assert_estimate_safe_and_tight(estimate, lo, "two square grids")
 
 
 def test_bisection_finds_a_known_threshold():
