@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -16,6 +18,7 @@ import numpy as np
 
 from scene.io import atomic_write as _atomic_write
 from scene.io import atomic_write_text as _atomic_write_text
+from scene.io import remove_stale_temporaries
 
 POINT_FIELDS = ("displacement", "velocity", "sxx", "syy", "sxy", "szz", "mean_stress", "intensity",
                 "radius", "material_id", "rotation", "equivalent_plastic_strain", "return_coefficient")
@@ -205,8 +208,6 @@ class OutputDirError(ValueError):
 # what demfem writes into an output folder (DEM and FEM); a fresh run removes these first
 OUTPUT_PATTERNS = ("dem_*.vtu", "dem.pvd", "summary.json", "checkpoint.npz", "last_good.npz", "fem.vtu",
                    "fem_*", "history.json", "history.csv")
-# temporaries of the atomic writes (".NAME.XXXX.tmp", "tmpXXXX.npz.tmp"), left behind by a kill
-TEMP_PATTERNS = (".*.tmp", "tmp*.tmp")
 _VIRTUAL = ("/proc", "/sys", "/dev")
 
 
@@ -268,9 +269,8 @@ def clean_outputs(out_dir, temporaries_only=False) -> list:
     out = Path(out_dir)
     if not out.is_dir():
         return []
-    pats = TEMP_PATTERNS if temporaries_only else TEMP_PATTERNS + OUTPUT_PATTERNS
-    gone = []
-    for pat in pats:
+    gone = [f.name for f in remove_stale_temporaries(out)]  # (left behind by a kill)
+    for pat in () if temporaries_only else OUTPUT_PATTERNS:
         for f in sorted(out.glob(pat)):
             if f.is_file() and not f.is_symlink():
                 f.unlink()

@@ -96,7 +96,7 @@ def scene_hash(scene) -> str:
     and settling controls; not the name or the FEM settings)."""
     from scene.settings import FemSettings
 
-    neutral = scene.with_(name="", fem=FemSettings(), dem=replace(scene.dem, **_HASH_NEUTRAL))
+    neutral = scene.with_(name="(hash)", fem=FemSettings(), dem=replace(scene.dem, **_HASH_NEUTRAL))
     return hashlib.sha256(repr(neutral).encode("utf-8")).hexdigest()[:16]
 
 
@@ -356,9 +356,11 @@ def _no_equilibrium_message(sim, info) -> str:
                 f"{u0:.4g} m at the end of the loading, {u1:.4g} m after {t_held:.4g} s of holding, "
                 f"+{100 * growth:.3g} % over the second half of the window) with {yielding} of {sim.n} elements yielding: the load "
                 f"exceeds what the body can carry (unbalanced-force ratio {ratio:.3g}, tolerance {tol:.3g})")
+    why = (f"; {yielding} of {sim.n} elements are yielding, so the load may exceed what the body can carry "
+           "(plastic collapse): compare it with the limit load, or" if yielding else ";")
     return (f"no equilibrium: the unbalanced-force ratio is {ratio:.3g} after {t_held:.4g} s of settling, above "
-            f"dem.equilibrium_tol = {tol:.3g}; raise dem.max_settle_time (the settling window) and resume from "
-            "the checkpoint, or check the loads")
+            f"dem.equilibrium_tol = {tol:.3g}{why} raise dem.max_settle_time (the settling window) and resume "
+            "from the checkpoint, or check the loads")
 
 
 def _umax(sim):

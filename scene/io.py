@@ -16,9 +16,9 @@ import secrets
 from pathlib import Path
 
 TMP_TAG = ".tmp-"
-# ours, then the names of the earlier mkstemp-based writers (.NAME.XXXXXXXX.tmp, tmpXXXXXXXX.npz.tmp)
-_STALE = (re.compile(r"^\..+\.tmp-[0-9a-f]{8}$"), re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$"),
-          re.compile(r"^tmp[A-Za-z0-9_]{8}\.npz\.tmp$"))
+# ours, then any hidden ``.tmp`` file and the earlier mkstemp-based writers' names (.NAME.XXXX.tmp,
+# tmpXXXX.npz.tmp): only folders demfem writes into are cleaned
+_STALE = (re.compile(r"^\..+\.tmp-[0-9a-f]{8}$"), re.compile(r"^\..+\.tmp$"), re.compile(r"^tmp.+\.tmp$"))
 
 
 def temporary_path(path) -> Path:

@@ -393,7 +393,9 @@ def test_cli_hill_cylinder_above_the_limit_fails(tmp_path, capsys):
     plastic collapse; at 0.8 p_lim it exits 0 with every element inside the yield surface."""
     f = to_toml(hill_dict(1.5), tmp_path / "hi.toml")
     assert cli.main(["run", str(f), "--out", str(tmp_path / "hi"), "--no-progress"]) == 1
-    one_line(capsys.readouterr().err, "plastic collapse")
+    # (the coarse cylinder's displacement overshoots during the ramp and then shrinks under the held load,
+    # so the growth test does not fire: the no-equilibrium message names the yielding and the collapse)
+    one_line(capsys.readouterr().err, "no equilibrium", "elements are yielding", "plastic collapse")
     f = to_toml(hill_dict(0.8), tmp_path / "lo.toml")
     assert cli.main(["run", str(f), "--out", str(tmp_path / "lo"), "--no-progress"]) == 0
     s = json.loads((tmp_path / "lo" / "summary.json").read_text())
