@@ -129,9 +129,11 @@ class Model:
 
         The pair-wise baseline and the lagged (paper's) mean-stress scheme keep the former
         estimate ``min(0.35 r/c_s, 1.4 r/c_p) / (1 + alpha)`` with r the shortest of the bond
-        length and both element sizes. Neither is covered by the test; the lagged scheme measured
-        far lower steps (plane strain, undamped, 8 across: 0.115 (hex) and 0.108 (square) r/c_s at
-        nu = 0.3, 0.046 (hex) at nu = 0.45), below this estimate too."""
+        length and both element sizes. Neither is covered by the test. The lagged scheme without
+        damping measured far lower steps, below this estimate too (hex, 8 across: 0.115 r/c_s at
+        nu = 0.3 in plane strain, 0.156 in plane stress, 0.046 at nu = 0.45; square 0.108 at
+        nu = 0.3), but 0.356 at nu = -0.3, and with local damping 0.7 the stable scheme's 0.274
+        (hex, nu = 0.3, both plane states)."""
         p = self.packing
         if p.n_bonds == 0:
             return 1.0
