@@ -16,6 +16,7 @@ Random packings (Voronoi tessellation of a random sequential disc packing) are b
 from __future__ import annotations
 
 import math
+
 import numpy as np
 
 from scene import SceneError

@@ -354,7 +354,8 @@ def _no_equilibrium_message(sim, info) -> str:
     if sim.scene.plastic and yielding and growth > COLLAPSE_GROWTH:
         return (f"no equilibrium under the held load: plastic collapse - the displacement keeps growing (max |u| "
                 f"{u0:.4g} m at the end of the loading, {u1:.4g} m after {t_held:.4g} s of holding, "
-                f"+{100 * growth:.3g} % over the second half of the window) with {yielding} of {sim.n} elements yielding: the load "
+                f"+{100 * growth:.3g} % over the second half of the window) with {yielding} of {sim.n} elements "
+                "yielding: the load "
                 f"exceeds what the body can carry (unbalanced-force ratio {ratio:.3g}, tolerance {tol:.3g})")
     why = (f"; {yielding} of {sim.n} elements are yielding, so the load may exceed what the body can carry "
            "(plastic collapse): compare it with the limit load, or" if yielding else ";")

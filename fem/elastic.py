@@ -10,8 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from skfem import (Basis, BilinearForm, ElementTriP1, ElementTriP2, ElementVector, FacetBasis,
-                   LinearForm)
+from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, ElementVector, FacetBasis, LinearForm
 from skfem.helpers import ddot, dot, sym_grad, trace
 
 from .errors import FemError
@@ -200,7 +199,8 @@ def build_problem(scene, fmesh) -> Problem:
             raise FemError(f"bc[{k}]: boundary part {bc.part!r} has no facets in the mesh")
         dx, dy = part_dofs[bc.part]
         if bc.kind == "fixed":
-            dval.update(dict.fromkeys(dx.tolist(), 0.0)); dval.update(dict.fromkeys(dy.tolist(), 0.0))
+            dval.update(dict.fromkeys(dx.tolist(), 0.0))
+            dval.update(dict.fromkeys(dy.tolist(), 0.0))
         elif bc.kind == "displacement":
             if "ux" in bc.values:
                 dval.update(dict.fromkeys(dx.tolist(), bc.values["ux"]))
@@ -211,7 +211,7 @@ def build_problem(scene, fmesh) -> Problem:
     free = np.setdiff1d(np.arange(vb.N), D)
 
     f = np.zeros(vb.N)
-    for k, bc in enumerate(scene.bcs):
+    for bc in scene.bcs:
         if bc.kind not in ("traction", "pressure"):
             continue
         fb = FacetBasis(m, ElementVector(e), facets=fmesh.boundaries[bc.part], intorder=intorder)

@@ -327,9 +327,11 @@ def read_msh(path, scene) -> FemMesh:
     for b, block in enumerate(mm.cells):
         tag = phys[b] if phys is not None else np.zeros(len(block.data), int)
         if block.type in ("triangle", "triangle6"):
-            tris.append(block.data[:, :3]); tri_tag.append(tag)
+            tris.append(block.data[:, :3])
+            tri_tag.append(tag)
         elif block.type in ("line", "line3"):
-            lines.append(block.data[:, :2]); line_tag.append(tag)
+            lines.append(block.data[:, :2])
+            line_tag.append(tag)
     if not tris:
         raise FemError(f"mesh file {str(path)!r} has no triangles")
     t = np.vstack(tris)

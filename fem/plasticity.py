@@ -131,8 +131,10 @@ def _plane_strain_law(G, K, can_yield, hard):
             a[i] = 1 - 3 * Gi * x / qi
             b[i] = 6 * Gi ** 2 * (x / qi - 1 / (3 * Gi + Hn))
             f = SQ32 * x / nrm[i]                  # dg sqrt(3/2) N, N = s / |s|
-            new_p[0, i] += f * sxx[i]; new_p[1, i] += f * syy[i]
-            new_p[2, i] += f * sxy[i]; new_p[3, i] += f * szz[i]
+            new_p[0, i] += f * sxx[i]
+            new_p[1, i] += f * syy[i]
+            new_p[2, i] += f * sxy[i]
+            new_p[3, i] += f * szz[i]
             new_ep[i] += x
         with np.errstate(invalid="ignore", divide="ignore"):
             inv = np.where(nrm > 0, 1.0 / nrm, 0.0)

@@ -21,8 +21,7 @@ import time
 
 import numpy as np
 
-from .elastic import (build_problem, elastic_stress_qp, internal_forces, reactions, solve_unit,
-                      strain_qp)
+from .elastic import build_problem, elastic_stress_qp, internal_forces, reactions, solve_unit, strain_qp
 from .errors import FemError
 from .linsolve import solve_linear
 from .mesh import build_mesh
@@ -147,7 +146,7 @@ class DirichletPath:
                 raise FemError(f"displacement path {key!r}: {len(vals)} values for {len(t)} times")
         # which condition sets each constrained DOF last (the scene's override order)
         owner = {}
-        for k, bc in enumerate(bcs):
+        for bc in bcs:
             dx, dy = pb.part_dofs[bc.part]
             comps = (("ux", dx), ("uy", dy)) if bc.kind in ("fixed", "displacement") else ()
             for c, d in comps:
@@ -216,7 +215,7 @@ def _increments(scene, pb, law, s, nel, nqp, targets, path, progress, keep_incre
     u, st, sig, hist = box["u"], box["st"], box["sig"], box["hist"]
     t_cur, f_cur = box["t"], box["f"]
     u_hist, s_hist = box["u_hist"], box["s_hist"]
-    for (t_tgt, f_tgt) in targets:
+    for t_tgt, _f_tgt in targets:
         cuts, dt = 0, t_tgt - t_cur
         while t_cur < t_tgt - 1e-14 * max(1.0, abs(t_tgt)):
             tn = min(t_tgt, t_cur + dt)

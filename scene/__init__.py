@@ -1,10 +1,29 @@
 """demfem.scene: the one language both solvers read (SI units throughout: m, Pa, kg, s)."""
 from .errors import SceneError
-from .geometry import (Annulus, Arc, Disc, PeriodicCell, PlateWithHole, Polygon, Rectangle, Region,
-                       Segment, Shape, make_shape)
+from .geometry import (
+                       Annulus,
+                       Arc,
+                       Disc,
+                       PeriodicCell,
+                       PlateWithHole,
+                       Polygon,
+                       Rectangle,
+                       Region,
+                       Segment,
+                       Shape,
+                       make_shape,
+)
 from .loading import BoundaryCondition, LoadingProgramme, make_bc
-from .material import (Hardening, LinearHardening, Material, PowerHardening, TableHardening,
-                       VoceHardening, make_hardening, material)
+from .material import (
+                       Hardening,
+                       LinearHardening,
+                       Material,
+                       PowerHardening,
+                       TableHardening,
+                       VoceHardening,
+                       make_hardening,
+                       material,
+)
 from .scene import Scene, load_scene, scene_from_dict
 from .settings import DemSettings, FemSettings, Physics
 

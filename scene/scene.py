@@ -15,7 +15,6 @@ from .loading import LoadingProgramme, make_bc
 from .material import material
 from .settings import DemSettings, FemSettings, Physics, settings_from_dict
 
-
 DEFAULT_ELEMENTS_PER_SIDE = 40      # dem.spacing = 0: this many elements across the smaller bbox side
 
 

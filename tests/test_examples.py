@@ -13,12 +13,12 @@ import json
 from pathlib import Path
 
 import pytest
+from test_cli import CHECKS, check_uniaxial
 
 import fem
 from dem.run import run_scene
 from scene import SceneError, load_scene
 from scene.support import unsupported
-from test_cli import CHECKS, check_uniaxial
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 NAMES = sorted(p.stem for p in EXAMPLES.glob("*.toml"))

@@ -1,13 +1,12 @@
 """FEM linear elasticity: Lame cylinder convergence, incompressibility, Kirsch, meshing, reactions."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import fem
 from scene import load_scene, scene_from_dict
-
-from pathlib import Path
 
 EX = Path(__file__).resolve().parents[1] / "examples" / "lame.toml"
 
@@ -33,7 +32,8 @@ def lame_errors(res, a=0.5, b=1.0, p=100e6):
     sig = res.stress_qp
     uh = np.asarray(bs.interpolate(res.u_dofs))
     dx = bs.dx
-    es = np.sqrt(np.sum(((sig[0] - sxx) ** 2 + (sig[1] - syy) ** 2 + 2 * (sig[2] - sxy) ** 2 + (sig[3] - szz) ** 2) * dx)
+    es = np.sqrt(np.sum(((sig[0] - sxx) ** 2 + (sig[1] - syy) ** 2 + 2 * (sig[2] - sxy) ** 2
+                         + (sig[3] - szz) ** 2) * dx)
                  / np.sum((sxx ** 2 + syy ** 2 + 2 * sxy ** 2 + szz ** 2) * dx))
     eu = np.sqrt(np.sum(((uh[0] - ur * c) ** 2 + (uh[1] - ur * s) ** 2) * dx) / np.sum(ur ** 2 * dx))
     return es, eu
@@ -86,7 +86,8 @@ def test_lame_p2_convergence_rates(plane):
     assert round(slope, 1) >= 2.0 and slope >= 1.98, (slope, rates)
     assert rates[-1, 0] >= 1.99 and np.all(rates[1:, 0] >= 1.97), rates
     deficit = 2.0 - rates[:, 0]                      # O(h^3) term: the deficit halves per level
-    assert np.all(deficit > 0) and np.all((deficit[1:] / deficit[:-1] > 0.35) & (deficit[1:] / deficit[:-1] < 0.65)), rates
+    ratio = deficit[1:] / deficit[:-1]
+    assert np.all(deficit > 0) and np.all((ratio > 0.35) & (ratio < 0.65)), rates
     assert np.all(rates[:, 1] >= 2.95) and np.all(rates[:, 1] <= 3.25), rates
     assert errs[-1, 0] < 6e-5 and errs[-1, 1] < 1e-6, errs
 
@@ -207,8 +208,9 @@ def test_meshing_every_geometry(geo):
 
 
 def test_region_inclusion_is_meshed_conformingly():
-    from fem.mesh import build_mesh
     from skfem import Basis, ElementTriP2
+
+    from fem.mesh import build_mesh
 
     d = dict(materials=[dict(name="matrix", rho=1.0, E=1e9, nu=0.3), dict(name="fibre", rho=1.0, E=1e10, nu=0.2)],
              geometry=dict(kind="rectangle", x0=-1.0, y0=-1.0, x1=1.0, y1=1.0),

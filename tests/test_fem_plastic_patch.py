@@ -154,7 +154,8 @@ def test_consistent_tangent_matches_finite_differences():
         h = 1e-9
         Dfd = np.zeros((3, 3))
         for j in range(3):
-            de = np.zeros((3, 1)); de[j] = h
+            de = np.zeros((3, 1))
+            de[j] = h
             sp = law(eps + de, st)[0][:3, 0]
             sm = law(eps - de, st)[0][:3, 0]
             Dfd[:, j] = (sp - sm) / (2 * h)

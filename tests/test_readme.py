@@ -418,7 +418,8 @@ def check_python_block(text: str) -> int:
             mod = importlib.import_module(node.module)
             for a in node.names:
                 if not hasattr(mod, a.name):
-                    raise AssertionError(f"README's quick start imports {a.name!r} from {node.module}, which has no such name")
+                    raise AssertionError(f"README's quick start imports {a.name!r} from {node.module}, "
+                                         "which has no such name")
                 n += 1
     return n
 

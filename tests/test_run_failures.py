@@ -377,7 +377,8 @@ def test_bar_above_its_limit_load_collapses(tmp_path):
 
 HILL = {
     "mat": {"name": "al", "rho": 2700.0, "E": 70e9, "nu": 0.3, "yield_stress": 250e6, "hardening": {"kind": "perfect"}},
-    "geometry": {"kind": "annulus", "center": [0.0, 0.0], "inner_radius": 0.5, "outer_radius": 1.0, "theta": [0.0, 90.0]},
+    "geometry": {"kind": "annulus", "center": [0.0, 0.0], "inner_radius": 0.5, "outer_radius": 1.0,
+                 "theta": [0.0, 90.0]},
     "programme": [["ramp", 0.0339, 1.0]], "dem": {"spacing": 0.05, "equilibrium_tol": 1e-5}}
 
 

@@ -2,11 +2,11 @@
 tests/test_bad_input.py: the exception names the field path and the value; the CLI prints one
 ``error:`` line and exits 2."""
 import pytest
+from test_bad_input import BASE, assert_one_line_error, edit, to_toml
 
 from benchmarks import cli
 from scene import SceneError, load_scene, scene_from_dict
 from scene.support import require, unsupported, warnings
-from test_bad_input import BASE, assert_one_line_error, edit, to_toml
 
 TWO = {"materials": [BASE["materials"][0], {"name": "steel", "rho": 7800.0, "E": 200e9, "nu": 0.3}]}
 
