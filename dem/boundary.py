@@ -10,13 +10,20 @@
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import namedtuple
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from scene import SceneError
 
 COMP = {"ux": 0, "uy": 1, "vx": 0, "vy": 1}
+# fixmask bits and prescribed kinds
+FIX_X, FIX_Y, FIX_ROT = 1, 2, 4
+P_DISPLACEMENT, P_VELOCITY, P_FIXED = 0, 1, 2
+
+#: what the kernels read of the boundary conditions (built once, :attr:`BoundaryData.loads`)
+Loads = namedtuple("Loads", ["fext", "fixmask", "p_elem", "p_comp", "p_val", "p_kind"])
 
 
 @dataclass
@@ -30,6 +37,10 @@ class BoundaryData:
     parts: dict             # part name -> element indices on it
     E_macro: np.ndarray     # (3,) exx, eyy, exy of the periodic cell per unit factor
     free: tuple             # macro components left free (mixed control)
+    loads: Loads = field(default=None, repr=False)  # the kernels' bundle of the arrays above
+
+    def __post_init__(self):
+        self.loads = Loads(self.fext, self.fixmask, self.p_elem, self.p_comp, self.p_val, self.p_kind)
 
 
 def part_elements(shape, x, d, surface, tol=0.6):
@@ -90,12 +101,12 @@ def build_boundary(scene, packing) -> BoundaryData:
         if len(el) == 0:
             raise SceneError(f"no DEM element lies on part {bc.part!r}: refine dem.spacing", f"bc[{k}].part")
         comps = {"fixed": {"ux": 0.0, "uy": 0.0}}.get(bc.kind, bc.values)
-        kind = {"fixed": 2, "displacement": 0, "velocity": 1}[bc.kind]
+        kind = {"fixed": P_FIXED, "displacement": P_DISPLACEMENT, "velocity": P_VELOCITY}[bc.kind]
         for key, val in comps.items():
             c = COMP[key]
             fixmask[el] |= np.int8(1 << c)
             pe.append(el), pc.append(np.full(len(el), c)), pv.append(np.full(len(el), val))
-            pk.append(np.full(len(el), kind if val != 0.0 or kind != 0 else 2))
+            pk.append(np.full(len(el), kind if val != 0.0 or kind != P_DISPLACEMENT else P_FIXED))
     cat = lambda a, dt: np.concatenate(a).astype(dt) if a else np.zeros(0, dt)  # noqa: E731
     return BoundaryData(fext, fixmask, cat(pe, np.int64), cat(pc, np.int64), cat(pv, np.float64),
                         cat(pk, np.int64), parts, E, tuple(free))

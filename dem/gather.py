@@ -2,19 +2,21 @@
 import numpy as np
 
 from .jit import njit
+from .model import AF_Q, AF_SIGN, BC_ST
+from .state import BF_FX, BF_FY, BF_NX, BF_NY, BS_SIG, BS_TAU
 
 
 @njit(inline="always")
-def gather(i, adj_ptr, adj_b, adj_f, bf, Vinv, plastic, pl):
+def gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, plastic, Mi, mt, bst):
     """Net bond force, moment and average stress (5) of element i: (Fx, Fy, M, sxx, syy, sxy).
 
-    ``plastic``: ``pl = (adj_nb, Mi, mt, bcon, bst)``; the bond forces ``bf`` are elastic trial
-    forces; each is corrected on the fly
-    by the matched rule (19)-(21), ``f' = M_k f + (1 - M_k) m_k S n`` with k the end of smaller
-    M (ties: the bond's i), and the bond's owner (its i) stores the corrected pair stresses in
-    ``bst``. Both ends compute the same corrected force (Newton's third law); nobody else reads
-    ``bst`` in this pass, so this is race-free."""
-    adj_nb, Mi, mt, bcon, bst = pl
+    The arrays of :class:`dem.model.Topology` and the bond and plastic state come one by one
+    (inside a parallel region numba takes no bundle of arrays; see :mod:`dem.kernels`).
+    ``plastic``: the bond forces ``bf`` are elastic trial forces;
+    each is corrected on the fly by the matched rule (19)-(21), ``f' = M_k f + (1 - M_k) m_k S n``
+    with k the end of smaller M (ties: the bond's i), and the bond's owner (its i) stores the
+    corrected pair stresses in ``bst``. Both ends compute the same corrected force (Newton's
+    third law); nobody else reads ``bst`` in this pass, so this is race-free."""
     Fx = 0.0
     Fy = 0.0
     M = 0.0
@@ -26,12 +28,12 @@ def gather(i, adj_ptr, adj_b, adj_f, bf, Vinv, plastic, pl):
     for ks in range(adj_ptr[iu], adj_ptr[iu + np.uint64(1)]):
         k = np.uint64(ks)
         b = np.uint64(adj_b[k])
-        sg = adj_f[k, 0]
-        q = adj_f[k, 1]
-        ex = bf[b, 0]
-        ey = bf[b, 1]
-        bfx = bf[b, 2]
-        bfy = bf[b, 3]
+        sg = adj_f[k, AF_SIGN]
+        q = adj_f[k, AF_Q]
+        ex = bf[b, BF_NX]
+        ey = bf[b, BF_NY]
+        bfx = bf[b, BF_FX]
+        bfy = bf[b, BF_FY]
         if plastic:
             # int64 on both branches (a prange index may be unsigned: mixing it with int32
             # would unify to float)
@@ -42,12 +44,12 @@ def gather(i, adj_ptr, adj_b, adj_f, bf, Vinv, plastic, pl):
                 a = ii if sg > 0.0 else j
                 c = j if sg > 0.0 else ii
                 kk = a if Mi[a] <= Mi[c] else c
-                mst = (1.0 - Mk) * mt[kk] * bcon[b, 5]
+                mst = (1.0 - Mk) * mt[kk] * bcon[b, BC_ST]
                 bfx = Mk * bfx + mst * ex
                 bfy = Mk * bfy + mst * ey
                 if sg > 0.0:
-                    bst[b, 1] = (bst[b, 1] - mt[kk]) * Mk + mt[kk]
-                    bst[b, 2] = bst[b, 2] * Mk
+                    bst[b, BS_SIG] = (bst[b, BS_SIG] - mt[kk]) * Mk + mt[kk]
+                    bst[b, BS_TAU] = bst[b, BS_TAU] * Mk
         Fx += sg * bfx
         Fy += sg * bfy
         # S tau = f . t with t = (-ey, ex): the moment q S tau has the same sign on both ends

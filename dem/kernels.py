@@ -1,4 +1,4 @@
-"""Compiled kernels of the elastic many-body DEM step (numba).
+"""Compiled kernels of the many-body DEM step (numba).
 
 One step is three race-free passes over flat arrays in spatial order (``run_steps``, parallel):
 
@@ -18,6 +18,38 @@ modulus), so that for a pair with ``a_i = q_i hG_i``
 
 In the pair-wise baseline ``hG = 1/E_n``, ``cG = 0`` and the shear law is scaled by ks/kn.
 
+Interface. Every compiled entry point takes bundles (numba-compatible named tuples of arrays,
+built once; no entry point takes more than 12 arguments). The two drivers take the same ten:
+
+    run_steps(par, sw, topo, el, mat, loads, prog, mo, bs, pl)
+    run_steps_serial(par, sw, topo, el, mat, loads, prog, mo, bs, pl)
+
+``par`` :class:`Params` (step count, start time, step and scalar parameters), ``sw``
+:class:`Switches` (what the scene computes), ``topo`` / ``el`` / ``mat``
+:class:`dem.model.Topology` / :class:`~dem.model.Elements` / :class:`~dem.model.Material` (built by
+the model), ``loads`` :class:`dem.boundary.Loads`, ``prog`` :class:`Programme` (the loading
+programme), ``mo`` / ``bs`` / ``pl`` :class:`dem.state.Motion` / :class:`~dem.state.BondState` /
+:class:`~dem.state.Plastic` (the state, updated in place). Both return (status, number of bad
+elements, steps done, steps that ran the plastic trial). Per-contact history (next issues) will be
+one more bundle beside ``bs``; per-bond status goes into ``bs``. Columns are named by the
+module-level constants of :mod:`dem.state` and :mod:`dem.model` (``bcon[b, BC_QI]`` is q_i).
+
+One step skeleton (:func:`_drive`, serial code) serves both drivers; each supplies only its passes
+(the literal ``serial`` argument selects them at compile time): the parallel driver calls the
+parallel passes ``volumetric``, ``bonds``, :func:`dem.plastic.trial` and ``elements``, the
+one-thread driver the fused bond loop (:func:`bonds_serial`) and the element pass with the
+volumetric scatter (:func:`elements_serial`), each a one-iteration parallel region.
+
+Bundles stop at the parallel regions (numba 0.68, measured): a bundle of arrays used inside a
+``prange`` body is either refused as a region argument ("scalar type ... given for non scalar
+argument") or, when numba's dead-code elimination cannot trace an array back to an argument
+(reached through a tuple built or unpacked next to the loop), its stores in the loop are dropped
+without a word - the loop runs, the writes vanish. So every pass reads the arrays it needs out of
+its bundles with one attribute access per line *before* its ``prange`` (``kin = mo.kin``) and the
+per-item helpers inlined into the loops (``_vol``, ``_pair``, ``_element``, ``gather``,
+``trial_stress``) take plain arrays. The kernel tests (numpy reference, one-thread against
+parallel, plastic included) catch a pass whose stores vanish.
+
 Passes are ``parallel=True`` even on one thread: numba then compiles the loop bodies as parallel
 regions with non-aliasing arrays, which measured 1.3-3.6x faster than the same loops compiled
 serially. Per-item helpers (``_vol``, ``_bond``, ``_element``) are inlined into the passes.
@@ -27,65 +59,116 @@ wraps negative indices around (measured: the one-thread bond loop 25.1 -> 22.3 n
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
 from .gather import gather
 from .jit import njit, prange
+from .model import AF_SIGN, AF_W, AF_WNB, BC_A, BC_CI, BC_CJ, BC_QI, BC_QJ, BC_ST
 from .plastic import trial, trial_stress
+from .state import (
+    BF_FX,
+    BF_FY,
+    BF_NX,
+    BF_NY,
+    BS_R,
+    BS_SIG,
+    BS_TAU,
+    K_DTH,
+    K_DUX,
+    K_DUY,
+    K_X,
+    K_Y,
+    OUT_EKIN,
+    OUT_RATIO,
+    OUT_SXX,
+    OUT_SXY,
+    OUT_SYY,
+    OUT_SZZ,
+    OUT_T,
+    OUT_WORK,
+    S_XX,
+    S_XY,
+    S_YY,
+    S_ZZ,
+    V_ROT,
+    V_W,
+    V_X,
+    V_Y,
+)
 
 # status codes returned by run_steps
 OK, NONFINITE, RUNAWAY = 0, 1, 2
+CONVERGED = -1  # (internal: the unbalanced-force ratio fell below stop_ratio)
+
+#: scalar parameters of one call: steps to do, start time, step, shear scale of the pair law,
+#: local and viscous damping, runaway step, stop ratio (0: run all steps)
+Params = namedtuple("Params", ["nsteps", "t0", "dt", "shear_scale", "damp_local", "damp_visc", "max_step",
+                               "stop_ratio"])
+#: what is computed: lagged / many-body mean-stress scheme, periodic cell, plasticity, plane
+#: stress, energy tracking, and whether ``mo.dm`` already holds the next step's volumetric term
+#: (one-thread kernel)
+Switches = namedtuple("Switches", ["lagged", "many_body", "periodic", "plastic", "pstress", "track_work",
+                                   "dm_ready"])
+#: loading programme: times, load factors, macroscopic strains [exx, eyy, exy] at those times,
+#: servo matrix of the stress-free components (see _step_cell) and the periodic cell at rest
+Programme = namedtuple("Programme", ["t", "f", "E", "free_C", "L0"])
+#: per-step values of the element pass: load factor, step, damping, runaway step, lagged scheme,
+#: affine remap (periodic), corrections due (an element yields), diagnostics due, largest
+#: increments due, the affine remap matrix A
+Step = namedtuple("Step", ["load", "dt", "damp_local", "damp_visc", "max_step", "lagged", "affine", "corr",
+                           "diag", "incr", "A"])
+
 
 
 @njit(inline="always")
 def _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf):
     acc = 0.0
     i = np.uint64(i)  # (unsigned indices: no wraparound code, see _pair)
-    uxi = kin[i, 2]
-    uyi = kin[i, 3]
+    uxi = kin[i, K_DUX]
+    uyi = kin[i, K_DUY]
     for ks in range(adj_ptr[i], adj_ptr[i + np.uint64(1)]):
         k = np.uint64(ks)
         j = np.uint64(adj_nb[k])
-        ux = kin[j, 2] - uxi
-        uy = kin[j, 3] - uyi
+        ux = kin[j, K_DUX] - uxi
+        uy = kin[j, K_DUY] - uyi
         if periodic:
             ux += dH[0, 0] * adj_o[k, 0] + dH[0, 1] * adj_o[k, 1]
             uy += dH[1, 0] * adj_o[k, 0] + dH[1, 1] * adj_o[k, 1]
         b = np.uint64(adj_b[k])
-        acc += adj_f[k, 2] * adj_f[k, 0] * (bf[b, 0] * ux + bf[b, 1] * uy)
+        acc += adj_f[k, AF_W] * adj_f[k, AF_SIGN] * (bf[b, BF_NX] * ux + bf[b, BF_NY] * uy)
     return acc
 
 
 @njit(parallel=True)
-def volumetric(kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, dm):
+def volumetric(kin, topo, dH, periodic, bf, dm):
     """dm_i = K_eff,i dtheta_i with dtheta_i = (1/V_i) sum_j q_ij S_ij dr_ij / r0_ij.
 
     ``dr_ij`` is this step's relative displacement increment projected on the bond normal of
-    the last bonds pass (``bf[b, 0:2]``, times the entry's sign ``adj_f[k, 0]``): exact to first
-    order in the increment, no square root. ``adj_f[k, 2]`` holds K_eff,i q_ij S_ij / (V_i r0_ij);
-    ``adj_o`` the signed periodic image of the neighbour."""
+    the last bonds pass (``bf[b, BF_NX:BF_NY + 1]``, times the entry's sign ``adj_f[k, AF_SIGN]``):
+    exact to first order in the increment, no square root. ``adj_f[k, AF_W]`` holds
+    K_eff,i q_ij S_ij / (V_i r0_ij); ``adj_o`` the signed periodic image of the neighbour."""
+    adj_ptr = topo.adj_ptr
+    adj_b = topo.adj_b
+    adj_nb = topo.adj_nb
+    adj_f = topo.adj_f
+    adj_o = topo.adj_o
     for i in prange(kin.shape[0]):
         dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
 
 
 @njit(inline="always")
-def _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work):
-    b = np.uint64(b)  # (unsigned indices: no negative-index wraparound code, see _pair)
-    i = np.uint64(bi[b])
-    return _pair(b, np.uint64(bj[b]), kin[i, 0], kin[i, 1], kin[i, 2], kin[i, 3], kin[i, 4], dm[i], kin, sh, H, dH,
-                 periodic, bcon, dm, shear_scale, bst, bf, track_work)
-
-
-@njit(inline="always")
-def _pair(b, j, xi, yi, uxi, uyi, ti, dmi, kin, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work):
-    """The pair law of bond b = (i, j), given the i end's position, increments and dm; returns
-    (work increment, |f|_1, normal, force on i). ``b`` and ``j`` are unsigned (np.uint64): numba
-    then indexes without the code that wraps negative indices around (~10 % of this loop)."""
-    dx = kin[j, 0] - xi
-    dy = kin[j, 1] - yi
-    ux = kin[j, 2] - uxi
-    uy = kin[j, 3] - uyi
+def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm, bst, bf):
+    """The pair law of bond b = (i, j), given the i end ``ie`` = (x, y, dux, duy, dtheta, dm)
+    read once; returns (work increment, |f|_1, normal, force
+    on i). ``b`` and ``j`` are unsigned (np.uint64): numba then indexes without the code that
+    wraps negative indices around (~10 % of this loop)."""
+    xi, yi, uxi, uyi, ti, dmi = ie
+    dx = kin[j, K_X] - xi
+    dy = kin[j, K_Y] - yi
+    ux = kin[j, K_DUX] - uxi
+    uy = kin[j, K_DUY] - uyi
     if periodic:
         sxb = sh[b, 0]
         syb = sh[b, 1]
@@ -97,72 +180,92 @@ def _pair(b, j, xi, yi, uxi, uyi, ti, dmi, kin, sh, H, dH, periodic, bcon, dm, s
     rinv = 1.0 / r
     ex = dx * rinv
     ey = dy * rinv
-    dr = r - bst[b, 0]
+    dr = r - bst[b, BS_R]
     # relative shear displacement with both rotations removed
-    ds = -ey * ux + ex * uy - ti * bcon[b, 3] - kin[j, 4] * bcon[b, 4]
-    a = bcon[b, 0]
-    s_old = bst[b, 1]
-    t_old = bst[b, 2]
-    s_new = s_old + a * (dr + bcon[b, 1] * dmi + bcon[b, 2] * dm[j])
+    ds = -ey * ux + ex * uy - ti * bcon[b, BC_QI] - kin[j, K_DTH] * bcon[b, BC_QJ]
+    a = bcon[b, BC_A]
+    s_old = bst[b, BS_SIG]
+    t_old = bst[b, BS_TAU]
+    s_new = s_old + a * (dr + bcon[b, BC_CI] * dmi + bcon[b, BC_CJ] * dm[j])
     t_new = t_old + shear_scale * a * ds
-    bst[b, 0] = r
-    bst[b, 1] = s_new
-    bst[b, 2] = t_new
-    st = bcon[b, 5]
+    bst[b, BS_R] = r
+    bst[b, BS_SIG] = s_new
+    bst[b, BS_TAU] = t_new
+    st = bcon[b, BC_ST]
     work = 0.0
     if track_work:
         work = st * (0.5 * (s_old + s_new) * dr + 0.5 * (t_old + t_new) * ds)
     bfx = st * (s_new * ex - t_new * ey)
     bfy = st * (s_new * ey + t_new * ex)
-    bf[b, 0] = ex
-    bf[b, 1] = ey
-    bf[b, 2] = bfx
-    bf[b, 3] = bfy
+    bf[b, BF_NX] = ex
+    bf[b, BF_NY] = ey
+    bf[b, BF_FX] = bfx
+    bf[b, BF_FY] = bfy
     return work, abs(bfx) + abs(bfy), ex, ey, bfx, bfy
 
 
+@njit(inline="always")
+def _i_end(kin, dm, i):
+    """What the pair law reads of a bond's i end: (x, y, dux, duy, dtheta, dm)."""
+    return kin[i, K_X], kin[i, K_Y], kin[i, K_DUX], kin[i, K_DUY], kin[i, K_DTH], dm[i]
+
+
 @njit(parallel=True)
-def bonds(kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work):
+def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work):
     """Incremental pair law per bond; returns (internal work increment, sum of |f|_1).
 
-    ``bcon[b]`` = [1/(a_i + a_j), q_i cG_i, q_j cG_j, q_i, q_j, S_t]; ``bst[b]`` = [r_prev, sigma,
-    tau] (updated); ``bf[b]`` = [nx, ny, fx, fy] (written: normal from i to j, force on i)."""
+    ``topo.bcon[b]`` = [1/(a_i + a_j), q_i cG_i, q_j cG_j, q_i, q_j, S_t] (columns ``BC_*``);
+    ``bs.bst[b]`` = [r_prev, sigma, tau] (updated); ``bs.bf[b]`` = [nx, ny, fx, fy] (written:
+    normal from i to j, force on i)."""
+    bst = bs.bst
+    bf = bs.bf
+    bi = topo.bi
+    bj = topo.bj
+    sh = topo.sh
+    bcon = topo.bcon
     work = 0.0
     fsum = 0.0
-    for b in prange(bi.shape[0]):
-        w, fs, _, _, _, _ = _bond(b, kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
-                                  track_work)
+    for bs_ in prange(bi.shape[0]):
+        b = np.uint64(bs_)  # (unsigned indices: no negative-index wraparound code, see _pair)
+        ie = _i_end(kin, dm, np.uint64(bi[b]))
+        w, fs, _, _, _, _ = _pair(b, np.uint64(bj[b]), ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work,
+                                  dm, bst, bf)
         work += w
         fsum += fs
     return work, fsum
 
 
 @njit(inline="always")
-def _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
-             fext, load, inv_m, inv_J, fixmask, damp_local, damp_visc, dt, A, affine,
-             kin, vel, s, f, max_step, plastic, szz_pl, pl, diag):
-    Fx, Fy, M, sxx, syy, sxy = gather(i, adj_ptr, adj_b, adj_f, bf, Vinv, plastic, pl)
+def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask, A,
+             kin, vel, s, f, szz_pl, Mi, mt, bst, sc):
+    """Gather, stresses and the leapfrog update of element i (see ``elements``; ``sc`` = (load
+    factor, dt, local and viscous damping, runaway step, lagged, affine, plastic correction,
+    diagnostics), scalars); returns (bad, |F|_1 over free DOFs, kinetic energy, volume-weighted
+    stresses xx, yy, xy, zz). Plain arrays, no bundles: see the module docstring (and at most 30
+    arguments: CPython passes more as ``*args``, which numba cannot inline)."""
+    load, dt, damp_local, damp_visc, max_step, lagged, affine, plastic, diag = sc
+    Fx, Fy, M, sxx, syy, sxy = gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, plastic, Mi, mt, bst)
     Fx += fext[i, 0] * load
     Fy += fext[i, 1] * load
     vi = Vinv[i]
     # out-of-plane stress (15): plane strain d szz = nu (d sxx + d syy) (of the corrected stress
     # in plastic scenes); plane stress szz = 0; a yielding element: the returned value of (22)
-    if plastic and pl[1][i] < 1.0:
+    if plastic and Mi[i] < 1.0:
         szz = szz_pl[i]
     else:
-        szz = s[i, 3] + nuzz[i] * ((sxx - s[i, 0]) + (syy - s[i, 1]))
+        szz = s[i, S_ZZ] + nuzz[i] * ((sxx - s[i, S_XX]) + (syy - s[i, S_YY]))
     if lagged:
         m_new = (sxx + syy + szz) * (1.0 / 3.0)
         dm[i] = m_new - m_prev[i]
         m_prev[i] = m_new
-    s[i, 0] = sxx
-    s[i, 1] = syy
-    s[i, 2] = sxy
-    s[i, 3] = szz
+    s[i, S_XX] = sxx
+    s[i, S_YY] = syy
+    s[i, S_XY] = sxy
+    s[i, S_ZZ] = szz
     fixm = fixmask[i]
-    vx = vel[i, 0]
-    vy = vel[i, 1]
-    wi = vel[i, 2]
+    vx = vel[i, V_X]
+    vy = vel[i, V_Y]
+    wi = vel[i, V_W]
     vx0 = vx
     vy0 = vy
     w0 = wi
@@ -184,7 +287,7 @@ def _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
             Fx -= damp_local * abs(Fx) * _sign(vx)
             Fy -= damp_local * abs(Fy) * _sign(vy)
             M -= damp_local * abs(M) * _sign(wi)
-        if fixm & 1 == 0:
+        if fixm & 1 == 0:  # (fixmask bits: dem.boundary.FIX_X, FIX_Y, FIX_ROT)
             ub += abs(Fx)
             vx += dt * (Fx * im - damp_visc * vx)
         if fixm & 2 == 0:
@@ -192,23 +295,23 @@ def _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
             vy += dt * (Fy * im - damp_visc * vy)
         if fixm & 4 == 0:
             wi += dt * (M * inv_J[i] - damp_visc * wi)
-    vel[i, 0] = vx
-    vel[i, 1] = vy
-    vel[i, 2] = wi
-    vel[i, 3] += dt * wi
+    vel[i, V_X] = vx
+    vel[i, V_Y] = vy
+    vel[i, V_W] = wi
+    vel[i, V_ROT] += dt * wi
     ddx = dt * vx
     ddy = dt * vy
     bad = 0
     if not (abs(ddx) < max_step and abs(ddy) < max_step):
         bad = 1
     if affine:
-        ddx += A[0, 0] * kin[i, 0] + A[0, 1] * kin[i, 1]
-        ddy += A[1, 0] * kin[i, 0] + A[1, 1] * kin[i, 1]
-    kin[i, 0] += ddx
-    kin[i, 1] += ddy
-    kin[i, 2] = ddx
-    kin[i, 3] = ddy
-    kin[i, 4] = dt * wi
+        ddx += A[0, 0] * kin[i, K_X] + A[0, 1] * kin[i, K_Y]
+        ddy += A[1, 0] * kin[i, K_X] + A[1, 1] * kin[i, K_Y]
+    kin[i, K_X] += ddx
+    kin[i, K_Y] += ddy
+    kin[i, K_DUX] = ddx
+    kin[i, K_DUY] = ddy
+    kin[i, K_DTH] = dt * wi
     if not diag:  # the diagnostics below cost six divisions: only on the steps that report them
         return bad, ub, 0.0, 0.0, 0.0, 0.0, 0.0
     # kinetic energy at the full step: velocities averaged over the two half steps
@@ -220,19 +323,52 @@ def _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
 
 
 @njit(parallel=True)
-def elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
-             fext, load, inv_m, inv_J, fixmask, damp_local, damp_visc, dt, A, affine,
-             kin, vel, s, f, max_step, plastic, szz_pl, pl, diag, incr):
+def elements(topo, el, loads, mo, bs, pl, ctl):
     """Gather forces, moments and the average stress; integrate (leapfrog).
 
-    ``bf[b]`` = [nx, ny, fx, fy] of bond b (from its i to its j; force on i), used with the
-    entry's sign ``adj_f[k, 0]`` and the element's ``q = adj_f[k, 1]``. ``kin[i]`` = [x, y, dux,
-    duy, dtheta] (positions updated, increments of this step written), ``vel[i]`` = [vx, vy,
-    omega, theta]. ``A`` is the affine remap of the periodic cell for this step (used when
-    ``affine``): every position moves by ``A x`` in addition to ``dt v``. Returns (number of
-    runaway or non-finite elements, unbalanced force |F|_1 over free DOFs, kinetic energy,
-    volume-weighted stress sums xx, yy, xy, zz, and when ``incr`` the largest displacement and
-    rotation increments max(|dux| + |duy|), max |dtheta|)."""
+    ``bs.bf[b]`` = [nx, ny, fx, fy] of bond b (from its i to its j; force on i), used with the
+    entry's sign ``adj_f[k, AF_SIGN]`` and the element's ``q = adj_f[k, AF_Q]``. ``mo.kin[i]`` =
+    [x, y, dux, duy, dtheta] (positions updated, increments of this step written), ``mo.vel[i]`` =
+    [vx, vy, omega, theta]. ``ctl`` (:class:`Step`): ``ctl.A`` is the affine remap of the periodic
+    cell for this step (used when ``ctl.affine``): every position moves by ``A x`` in addition to
+    ``dt v``. Returns (number of runaway or non-finite elements, unbalanced force |F|_1 over free
+    DOFs, kinetic energy, volume-weighted stress sums xx, yy, xy, zz, and when ``ctl.incr`` the
+    largest displacement and rotation increments max(|dux| + |duy|), max |dtheta|)."""
+    adj_ptr = topo.adj_ptr
+    adj_mid = topo.adj_mid
+    adj_b = topo.adj_b
+    adj_nb = topo.adj_nb
+    adj_f = topo.adj_f
+    adj_o = topo.adj_o
+    bcon = topo.bcon
+    Vinv = el.Vinv
+    nuzz = el.nuzz
+    inv_m = el.inv_m
+    inv_J = el.inv_J
+    fext = loads.fext
+    fixmask = loads.fixmask
+    kin = mo.kin
+    vel = mo.vel
+    s = mo.s
+    f = mo.f
+    m_prev = mo.m_prev
+    dm = mo.dm
+    bst = bs.bst
+    bf = bs.bf
+    Mi = pl.Mi
+    mt = pl.mt
+    szz_pl = pl.szz_pl
+    load = ctl.load
+    dt = ctl.dt
+    damp_local = ctl.damp_local
+    damp_visc = ctl.damp_visc
+    max_step = ctl.max_step
+    lagged = ctl.lagged
+    affine = ctl.affine
+    corr = ctl.corr
+    diag = ctl.diag
+    incr = ctl.incr
+    A = ctl.A
     bad = 0
     unbal = 0.0
     ekin = 0.0
@@ -244,9 +380,9 @@ def elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
     tmax = 0.0
     for ie in prange(kin.shape[0]):
         i = np.uint64(ie)
-        r = _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm, fext, load, inv_m,
-                     inv_J, fixmask, damp_local, damp_visc, dt, A, affine, kin, vel, s, f, max_step,
-                     plastic, szz_pl, pl, diag)
+        sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag)
+        r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask,
+                     A, kin, vel, s, f, szz_pl, Mi, mt, bst, sc)
         bad += r[0]
         unbal += r[1]
         ekin += r[2]
@@ -255,9 +391,93 @@ def elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lagged, m_prev, dm,
         vsxy += r[5]
         vszz += r[6]
         if incr:
-            umax = max(umax, abs(kin[i, 2]) + abs(kin[i, 3]))
-            tmax = max(tmax, abs(kin[i, 4]))
+            umax = max(umax, abs(kin[i, K_DUX]) + abs(kin[i, K_DUY]))
+            tmax = max(tmax, abs(kin[i, K_DTH]))
     return bad, unbal, ekin, vsxx, vsyy, vsxy, vszz, umax, tmax
+
+
+@njit(parallel=True)
+def elements_serial(topo, el, loads, mo, bs, pl, ctl, stable, dHn, nxt):
+    """``elements`` on one thread (one parallel region of one iteration, elements in order), in
+    the stable scheme with the next step's volumetric term scattered into ``nxt`` as each element
+    moves: each of its bonds whose other end has moved already (the element is the bond's j,
+    ``adj_ptr[i] .. adj_mid[i]-1``) adds its share to both ends (serial code may scatter, and the
+    data are in cache; ``dHn``: the next step's cell increment). Returns what ``elements``
+    returns."""
+    adj_ptr = topo.adj_ptr
+    adj_mid = topo.adj_mid
+    adj_b = topo.adj_b
+    adj_nb = topo.adj_nb
+    adj_f = topo.adj_f
+    adj_o = topo.adj_o
+    bcon = topo.bcon
+    Vinv = el.Vinv
+    nuzz = el.nuzz
+    inv_m = el.inv_m
+    inv_J = el.inv_J
+    fext = loads.fext
+    fixmask = loads.fixmask
+    kin = mo.kin
+    vel = mo.vel
+    s = mo.s
+    f = mo.f
+    m_prev = mo.m_prev
+    dm = mo.dm
+    bst = bs.bst
+    bf = bs.bf
+    Mi = pl.Mi
+    mt = pl.mt
+    szz_pl = pl.szz_pl
+    load = ctl.load
+    dt = ctl.dt
+    damp_local = ctl.damp_local
+    damp_visc = ctl.damp_visc
+    max_step = ctl.max_step
+    lagged = ctl.lagged
+    affine = ctl.affine
+    corr = ctl.corr
+    diag = ctl.diag
+    incr = ctl.incr
+    A = ctl.A
+    res = np.zeros(9)  # the sums of ``elements``, bad elements first
+    for _c in prange(1):
+        sums = np.zeros(9)
+        for ie in range(kin.shape[0]):
+            i = np.uint64(ie)  # (unsigned: no wraparound code)
+            sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag)
+            r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J,
+                         fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, sc)
+            sums[0] += r[0]
+            sums[1] += r[1]
+            sums[2] += r[2]
+            sums[3] += r[3]
+            sums[4] += r[4]
+            sums[5] += r[5]
+            sums[6] += r[6]
+            if incr:
+                sums[7] = max(sums[7], abs(kin[i, K_DUX]) + abs(kin[i, K_DUY]))
+                sums[8] = max(sums[8], abs(kin[i, K_DTH]))
+            if stable:
+                # the next step's volumetric term, once per bond at its j end (its i moved
+                # earlier): both ends add w n . (du_j - du_i + dH_next s)
+                uxi = kin[i, K_DUX]
+                uyi = kin[i, K_DUY]
+                own = 0.0
+                for ks in range(adj_ptr[i], adj_mid[i]):
+                    k = np.uint64(ks)
+                    b = np.uint64(adj_b[k])
+                    o = np.uint64(adj_nb[k])
+                    px = uxi - kin[o, K_DUX]
+                    py = uyi - kin[o, K_DUY]
+                    if affine:  # (periodic; adj_o: the image of the neighbour, here -s)
+                        px -= dHn[0, 0] * adj_o[k, 0] + dHn[0, 1] * adj_o[k, 1]
+                        py -= dHn[1, 0] * adj_o[k, 0] + dHn[1, 1] * adj_o[k, 1]
+                    proj = bf[b, BF_NX] * px + bf[b, BF_NY] * py
+                    own += adj_f[k, AF_W] * proj
+                    nxt[o] += adj_f[k, AF_WNB] * proj
+                nxt[i] = own  # (its first write this step: later elements add to it)
+        res[:] = sums
+    return int(res[0]), res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8]
 
 
 @njit
@@ -292,11 +512,12 @@ def _cell(E, Ef, L0, H):
 
 
 @njit
-def prescribe(vel, p_elem, p_comp, p_val, p_kind, f_now, f_next, f_mid, dt):
+def prescribe(vel, loads, f_now, f_next, f_mid, dt):
     """Set the velocities of prescribed DOFs for the step t -> t + dt.
 
-    kind 0: displacement u = val * f(t); kind 1: velocity v = val * f(t); kind 2: fixed (0).
-    comp 0/1: x/y translation, 2: rotation."""
+    kind 0: displacement u = val * f(t); kind 1: velocity v = val * f(t); kind 2: fixed (0)
+    (dem.boundary.P_*). comp 0/1: x/y translation, 2: rotation."""
+    p_elem, p_comp, p_val, p_kind = loads.p_elem, loads.p_comp, loads.p_val, loads.p_kind
     for k in range(p_elem.shape[0]):
         kind = p_kind[k]
         if kind == 0:
@@ -309,16 +530,20 @@ def prescribe(vel, p_elem, p_comp, p_val, p_kind, f_now, f_next, f_mid, dt):
 
 
 @njit
-def _step_cell(t, dt, prog_t, prog_f, prog_E, E_free, free_C, out, L0, H_prev, H, Hn, dH, A):
-    """Load factors and periodic-cell matrices of the step t -> t + dt (updates H_prev).
+def _step_cell(t, dt, prog, mo, cell):
+    """Load factors and periodic-cell matrices ``cell`` = (H, Hn, dH, A) of the step t -> t + dt
+    (updates ``mo.H_prev`` and the servo strain ``mo.E_free``).
 
-    ``prog_E[k]`` is the macroscopic strain [exx, eyy, exy] of the periodic cell at ``prog_t[k]``
+    ``prog.E[k]`` is the macroscopic strain [exx, eyy, exy] of the periodic cell at ``prog.t[k]``
     (piecewise linear in time, each component on its own). Mixed control: a component c with
     ``free_C[c, c] > 0`` is stress-free. Its strain
     ``E_free[c]`` follows the prescribed increment through the elastic coupling
     (``free_C[c, p] = -C_cp / C_cc``, p prescribed) and is servo-corrected by the last macro
     stress, ``-S_c / C_cc`` (a fixed-point iteration that converges since the elastic C_cc is at
     least the tangent stiffness)."""
+    prog_t, prog_f, prog_E, free_C, L0 = prog.t, prog.f, prog.E, prog.free_C, prog.L0
+    E_free, out, H_prev = mo.E_free, mo.out, mo.H_prev
+    H, Hn, dH, A = cell
     f_now = _interp(t, prog_t, prog_f)
     f_next = _interp(t + dt, prog_t, prog_f)
     f_mid = _interp(t + 0.5 * dt, prog_t, prog_f)
@@ -330,7 +555,7 @@ def _step_cell(t, dt, prog_t, prog_f, prog_E, E_free, free_C, out, L0, H_prev, H
     _cell(E0, E_free, L0, H)
     for c in range(3):
         if free_C[c, c] > 0.0:
-            E_free[c] -= out[4 + c] / free_C[c, c]
+            E_free[c] -= out[OUT_SXX + c] / free_C[c, c]
             for p in range(3):
                 if p != c:
                     E_free[c] += free_C[c, p] * (E1[p] - E0[p])
@@ -353,25 +578,26 @@ def _step_cell(t, dt, prog_t, prog_f, prog_E, E_free, free_C, out, L0, H_prev, H
 
 
 @njit
-def _finish_step(t, out, work, fsum, bad, unbal, ekin, vsxx, vsyy, vsxy, vszz, vol, stop_ratio, step, diag):
-    """Write the step's report into ``out`` (energy and macro stress only on ``diag`` steps)
-    and return its status (-1: converged)."""
-    ratio = unbal / fsum if fsum > 0.0 else 0.0
-    out[0] = t
-    out[1] = ratio
-    out[3] = work
+def _finish_step(t, out, work, fsum, r, vol, stop_ratio, step, diag):
+    """Write the step's report into ``out`` (energy and macro stress only on ``diag`` steps;
+    ``r``: the element pass's sums) and return its status (CONVERGED: the ratio fell below
+    ``stop_ratio``)."""
+    ratio = r[1] / fsum if fsum > 0.0 else 0.0
+    out[OUT_T] = t
+    out[OUT_RATIO] = ratio
+    out[OUT_WORK] = work
     if diag:
-        out[2] = ekin
-        out[4] = vsxx / vol
-        out[5] = vsyy / vol
-        out[6] = vsxy / vol
-        out[7] = vszz / vol
-    if bad > 0:
+        out[OUT_EKIN] = r[2]
+        out[OUT_SXX] = r[3] / vol
+        out[OUT_SYY] = r[4] / vol
+        out[OUT_SXY] = r[5] / vol
+        out[OUT_SZZ] = r[6] / vol
+    if r[0] > 0:
         return RUNAWAY
-    if not (ekin < 1e300):
+    if not (r[2] < 1e300):
         return NONFINITE
     if stop_ratio > 0.0 and ratio < stop_ratio and step > 0:  # >= 2 steps at the held load
-        return -1  # converged
+        return CONVERGED
     return OK
 
 
@@ -386,7 +612,7 @@ def _skip_step(armed, smax, umax, tmax, gsum, kap, kmax, bst):
     if smax < 0.0:
         smax = 0.0
         for b in range(bst.shape[0]):
-            smax = max(smax, abs(bst[b, 1]) + abs(bst[b, 2]))
+            smax = max(smax, abs(bst[b, BS_SIG]) + abs(bst[b, BS_TAU]))
     gsum[0] += umax
     gsum[1] += tmax
     gsum[2] += umax * umax
@@ -416,90 +642,12 @@ def _skip_arm(ny, marg, kskip, kap, gsum):
     return True
 
 
-@njit(parallel=True)
-def run_steps(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
-              adj_ptr, adj_b, adj_nb, adj_f, adj_o, bi, bj, sh, bcon, periodic,
-              Vinv, inv_m, inv_J, nuzz, shear_scale, fext, fixmask,
-              p_elem, p_comp, p_val, p_kind,
-              prog_E, E_free, free_C, L0, H_prev,
-              damp_local, damp_visc, max_step, stop_ratio,
-              kin, vel, s, f, m_prev, dm, bst, bf, out,
-              plastic, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, kskip, kmax):
-    """Advance ``nsteps`` steps from time ``t0`` with the three parallel passes (four in plastic
-    scenes: the trial pass of :mod:`dem.plastic` follows the bonds pass, except on steps where
-    the bound of :func:`dem.plastic.skip_bounds` proves that no element can yield; the element
-    pass applies the matched correction while it gathers).
-
-    Returns (status, number of bad elements, steps done, steps that ran the trial). ``out`` receives [time,
-    unbalanced-force ratio, kinetic energy, internal work increment, Sxx, Syy, Sxy, Szz (volume
-    averages)]. Stops early when ``stop_ratio > 0`` and the unbalanced-force ratio falls below it."""
-    H = np.empty((2, 2))
-    Hn = np.empty((2, 2))
-    dH = np.empty((2, 2))
-    A = np.zeros((2, 2))
-    t = t0
-    work = 0.0
-    vol = 0.0
-    for i in range(Vinv.shape[0]):
-        vol += 1.0 / Vinv[i]
-    lag = lagged and many_body
-    servo = free_C.max() > 0.0
-    finish = False
-    n = Vinv.shape[0]
-    skip_ok = plastic and kskip.shape[0] == n  # (empty kskip: the scene cannot skip)
-    marg = np.zeros(n if skip_ok else 0)
-    kap = np.zeros(5)
-    gsum = np.zeros(5)
-    armed = False
-    smax = -1.0
-    umax = 0.0
-    tmax = 0.0
-    ntrial = 0
-    for step in range(nsteps):
-        f_now, f_next, f_mid = _step_cell(t, dt, prog_t, prog_f, prog_E, E_free, free_C, out, L0, H_prev, H,
-                                              Hn, dH, A)
-        prescribe(vel, p_elem, p_comp, p_val, p_kind, f_now, f_next, f_mid, dt)
-        # energy and macro stress: on the last step, or every step for the servo / energy tracking
-        diag = step == nsteps - 1 or servo or track_work or finish
-        ny = 0
-        full = plastic
-        if skip_ok and step > 0:  # (before the bonds pass: the bound starts from the bond stresses of now)
-            full, smax = _skip_step(armed, smax, umax, tmax, gsum, kap, kmax, bst)
-        if many_body and not lagged:
-            volumetric(kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, dm)
-        wk, fsum = bonds(kin, bi, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work)
-        work += wk
-        if full:
-            ny = trial(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi,
-                       mt, sint_tr, szz_pl, marg)
-            ntrial += 1
-            if skip_ok:
-                armed = _skip_arm(ny, marg, kskip, kap, gsum)
-                if ny > 0:
-                    smax = -1.0
-        # no element yields: the element pass needs no correction (the trial is the answer)
-        r = elements(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lag, m_prev, dm, fext, f_now, inv_m,
-                     inv_J, fixmask, damp_local, damp_visc, dt, A, periodic, kin, vel, s, f, max_step,
-                     plastic and ny > 0, szz_pl, (adj_nb, Mi, mt, bcon, bst), diag, skip_ok)
-        umax = r[7]  # the increments the next step's bonds will see
-        tmax = r[8]
-        t += dt
-        st = _finish_step(t, out, work, fsum, r[0], r[1], r[2], r[3], r[4], r[5], r[6], vol,
-                          stop_ratio, step, diag)
-        if st != OK and st != -1:
-            return st, r[0], step + 1, ntrial
-        if st == -1 or finish:
-            if diag:  # converged (the reporting step after convergence ends the call too)
-                return OK, 0, step + 1, ntrial
-            finish = True  # converged: one more step that also reports energy and macro stress
-    return OK, 0, nsteps, ntrial
-
-
 @njit(inline="always")
 def _trial_of(e, ax, ay, axy, acc, tp):
     """Return map (:func:`dem.plastic.trial_stress`) of element e from its summed trial stress
     (before the 1/V: the i-end sums ``ax, ay, axy`` plus ``acc[e]``, which is zeroed for the
-    next step); returns 1 if it yields."""
+    next step); returns 1 if it yields. ``tp``: the arrays of the return map (a plain tuple
+    built outside the parallel region, as :func:`bonds_serial` does)."""
     Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg = tp
     vi = Vinv[e]
     trial_stress(e, (acc[e, 0] + ax) * vi, (acc[e, 1] + ay) * vi, (acc[e, 2] + axy) * vi, nuzz, s, mat_id, hcode,
@@ -524,29 +672,24 @@ def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, b
     fsum = 0.0
     ny = 0
     for e in range(kin.shape[0]):
-        xi = kin[e, 0]
-        yi = kin[e, 1]
-        uxi = kin[e, 2]
-        uyi = kin[e, 3]
-        ti = kin[e, 4]
-        dmi = dm[e]
+        ie = _i_end(kin, dm, e)
         fe = 0.0
         ax = 0.0
         ay = 0.0
         axy = 0.0
-        for bs in range(bptr[e], bptr[e + 1]):
-            b = np.uint64(bs)
+        for bs_ in range(bptr[e], bptr[e + 1]):
+            b = np.uint64(bs_)
             j = np.uint64(bj[b])
-            w, fs, ex, ey, fx, fy = _pair(b, j, xi, yi, uxi, uyi, ti, dmi, kin, sh, H, dH, periodic, bcon, dm,
-                                          shear_scale, bst, bf, track_work)
+            w, fs, ex, ey, fx, fy = _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm, bst,
+                                          bf)
             work += w
             fe += fs
             if plastic:
                 pxx = ex * fx
                 pyy = ey * fy
                 pxy = 0.5 * (ex * fy + ey * fx)
-                qi = bcon[b, 3]
-                qj = bcon[b, 4]
+                qi = bcon[b, BC_QI]
+                qj = bcon[b, BC_QJ]
                 ax += qi * pxx
                 ay += qi * pyy
                 axy += qi * pxy
@@ -560,159 +703,175 @@ def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, b
 
 
 @njit(parallel=True)
-def run_steps_serial(nsteps, t0, dt, prog_t, prog_f, lagged, many_body, track_work,
-                     adj_ptr, adj_b, adj_nb, adj_f, adj_o, bi, bj, sh, bcon, periodic,
-                     Vinv, inv_m, inv_J, nuzz, shear_scale, fext, fixmask,
-                     p_elem, p_comp, p_val, p_kind,
-                     prog_E, E_free, free_C, L0, H_prev,
-                     damp_local, damp_visc, max_step, stop_ratio,
-                     kin, vel, s, f, m_prev, dm, bst, bf, out,
-                     plastic, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, bptr,
-                     adj_mid, dm_ready, kskip, kmax):
-    """``run_steps`` on one thread with the volumetric pass replaced by a scatter and, in plastic
-    scenes, the trial pass fused into the bond loop (:func:`_bond_loop`) and skipped on steps
-    where the bound of :func:`dem.plastic.skip_bounds` proves that no element can yield
-    (non-periodic scenes, stable scheme; returns the number of steps that ran the trial as a
-    fourth value).
+def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
+    """The one-thread driver's bond pass of a step (one parallel region of one iteration).
+    ``flags`` = (gather, full): with ``gather``, first the volumetric gather into ``dm``; then
+    the fused bond loop (:func:`_bond_loop`, with the trial where ``full``), compiled with the
+    switches as constants in the common cases. ``cell`` = (H, dH, shear scale). Returns
+    (internal work, sum of |f|_1, yielding elements)."""
+    gather_dm = flags[0]
+    full = flags[1]
+    H = cell[0]
+    dH = cell[1]
+    shear_scale = cell[2]
+    periodic = sw.periodic
+    track_work = sw.track_work
+    kin = mo.kin
+    bst = bs.bst
+    bf = bs.bf
+    bptr = topo.bond_ptr
+    bj = topo.bj
+    sh = topo.sh
+    bcon = topo.bcon
+    adj_ptr = topo.adj_ptr
+    adj_b = topo.adj_b
+    adj_nb = topo.adj_nb
+    adj_f = topo.adj_f
+    adj_o = topo.adj_o
+    tp = (el.Vinv, el.nuzz, mo.s, mat.mat_id, mat.hcode, mat.hpar, mat.G3, mat.Ey, sw.pstress, pl.ep, pl.Mi, pl.mt,
+          pl.sint_tr, pl.szz_pl, marg)
+    res = np.zeros(3)
+    for _c in prange(1):
+        if gather_dm:
+            for i in range(kin.shape[0]):
+                dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
+        if periodic or track_work:
+            w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work,
+                                     full, acc, tp)
+        elif full:
+            w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False, True, acc,
+                                     tp)
+        else:
+            w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False, False,
+                                     acc, tp)
+        res[0] = w
+        res[1] = fsum
+        res[2] = ny
+    return res[0], res[1], int(res[2])
 
-    As each element moves, each of its bonds whose other end has moved already (the element is
-    the bond's j, ``adj_ptr[i] .. adj_mid[i]-1``) adds its share of the next step's volumetric
-    term to both ends; serial code may scatter, and the data are in cache. ``dm`` leaves holding
-    the next step's term (``dm`` and ``nxt`` swap roles each step); ``dm_ready`` says it does on
-    entry (otherwise the first step gathers, like ``volumetric``), so that results do not depend
-    on how a run is cut into calls. The loops run inside a one-iteration ``prange`` so that numba
-    compiles them as a parallel region (non-aliasing arrays): as plain serial code they are ~3x
-    slower.
-    Same model as ``run_steps``; the volumetric and trial-stress sums are taken in another order
-    (round-off)."""
-    res = np.zeros(4, dtype=np.int64)  # status, bad elements, steps done, steps with a trial
-    n = Vinv.shape[0]
-    nxt = np.zeros(n)
-    acc = np.zeros((n if plastic else 0, 3))
+
+@njit(inline="always")
+def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
+    """The step skeleton of both drivers: ``par.nsteps`` steps from ``par.t0``; ``serial`` (a
+    literal: the passes are chosen at compile time) selects the one-thread passes
+    (:func:`bonds_serial`, :func:`elements_serial`) or the parallel ones (``volumetric``,
+    ``bonds``, :func:`dem.plastic.trial`, ``elements``). Returns (status, bad elements, steps
+    done, steps that ran the trial); ``mo.out`` receives the report of the last step."""
+    n = el.Vinv.shape[0]
+    H = np.empty((2, 2))
+    Hn = np.empty((2, 2))
+    dH = np.empty((2, 2))
+    dHn = np.empty((2, 2))
+    A = np.zeros((2, 2))
+    cell = (H, Hn, dH, A)
+    t = par.t0
+    dt = par.dt
+    work = 0.0
+    vol = 0.0
+    for i in range(n):
+        vol += 1.0 / el.Vinv[i]
+    lag = sw.lagged and sw.many_body
+    stable = sw.many_body and not sw.lagged
+    servo = prog.free_C.max() > 0.0
+    finish = False
     # skipping the trial where nothing can yield (dem.plastic, skip_bounds): margins of the last
     # trial, the largest K_i / margin per term, and the bound's terms summed since that trial
-    skip_ok = plastic and kskip.shape[0] == n  # (empty kskip: the scene cannot skip)
+    skip_ok = sw.plastic and mat.kskip.shape[0] == n  # (empty kskip: the scene cannot skip)
     marg = np.zeros(n if skip_ok else 0)
-    tp = (Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
     kap = np.zeros(5)
     gsum = np.zeros(5)
-    dm0 = dm
-    for _c in prange(1):
-        H = np.empty((2, 2))
-        Hn = np.empty((2, 2))
-        dH = np.empty((2, 2))
-        dHn = np.empty((2, 2))
-        A = np.zeros((2, 2))
-        t = t0
-        work = 0.0
-        vol = 0.0
-        for i in range(n):
-            vol += 1.0 / Vinv[i]
-        lag = lagged and many_body
-        stable = many_body and not lagged
-        servo = free_C.max() > 0.0
-        finish = False
-        res[0] = OK
-        res[2] = nsteps
-        smax = -1.0
-        umax = 0.0
-        tmax = 0.0
-        armed = False
-        swapped = False
-        for step in range(nsteps):
-            f_now, f_next, f_mid = _step_cell(t, dt, prog_t, prog_f, prog_E, E_free, free_C, out, L0, H_prev, H,
-                                              Hn, dH, A)
-            for a in range(2):
-                for c in range(2):
-                    dHn[a, c] = Hn[a, c] - H[a, c]
-            prescribe(vel, p_elem, p_comp, p_val, p_kind, f_now, f_next, f_mid, dt)
-            diag = step == nsteps - 1 or servo or track_work or finish
-            if stable and step == 0 and not dm_ready:
-                for i in range(n):
-                    dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
-            full = plastic
-            if skip_ok and step > 0:
-                full, smax = _skip_step(armed, smax, umax, tmax, gsum, kap, kmax, bst)
-            # the bond loop (and, in plastic scenes where an element may yield, the trial stress
-            # and return map), compiled with the switches as constants in the common cases
-            if periodic or track_work:
-                w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf,
-                                         track_work, full, acc, tp)
-                work += w
-            elif full:
-                _, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf,
-                                         False, True, acc, tp)
-            else:
-                _, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf,
-                                         False, False, acc, tp)
-            # no element yields: the element pass needs no correction (the trial is the answer)
-            corr = plastic and ny > 0
-            if full:
-                res[3] += 1
-                if skip_ok:
-                    armed = _skip_arm(ny, marg, kskip, kap, gsum)
-                    if ny > 0:  # corrections change the bond stresses: S unknown
-                        smax = -1.0
-            umax = 0.0
-            tmax = 0.0
-            bad = 0
-            unbal = 0.0
-            ekin = 0.0
-            vsxx = 0.0
-            vsyy = 0.0
-            vsxy = 0.0
-            vszz = 0.0
-            for ie in range(n):
-                i = np.uint64(ie)  # (unsigned: no wraparound code)
-                r = _element(i, adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, lag, m_prev, dm, fext, f_now,
-                             inv_m, inv_J, fixmask, damp_local, damp_visc, dt, A, periodic, kin, vel, s, f,
-                             max_step, corr, szz_pl, (adj_nb, Mi, mt, bcon, bst), diag)
-                bad += r[0]
-                unbal += r[1]
-                ekin += r[2]
-                vsxx += r[3]
-                vsyy += r[4]
-                vsxy += r[5]
-                vszz += r[6]
-                if skip_ok:
-                    umax = max(umax, abs(kin[i, 2]) + abs(kin[i, 3]))
-                    tmax = max(tmax, abs(kin[i, 4]))
-                if stable:
-                    # the next step's volumetric term, once per bond at its j end (its i moved
-                    # earlier): both ends add w n . (du_j - du_i + dH_next s)
-                    uxi = kin[i, 2]
-                    uyi = kin[i, 3]
-                    own = 0.0
-                    for ks in range(adj_ptr[i], adj_mid[i]):
-                        k = np.uint64(ks)
-                        b = np.uint64(adj_b[k])
-                        o = np.uint64(adj_nb[k])
-                        px = uxi - kin[o, 2]
-                        py = uyi - kin[o, 3]
-                        if periodic:  # (adj_o: the image of the neighbour, here -s)
-                            px -= dHn[0, 0] * adj_o[k, 0] + dHn[0, 1] * adj_o[k, 1]
-                            py -= dHn[1, 0] * adj_o[k, 0] + dHn[1, 1] * adj_o[k, 1]
-                        proj = bf[b, 0] * px + bf[b, 1] * py
-                        own += adj_f[k, 2] * proj
-                        nxt[o] += adj_f[k, 3] * proj
-                    nxt[i] = own  # (its first write this step: later elements add to it)
+    armed = False
+    smax = -1.0
+    umax = 0.0
+    tmax = 0.0
+    # the one-thread driver: the trial sums of the j ends, and the next step's volumetric term
+    # (``dm`` and ``nxt`` swap roles each step)
+    acc = np.zeros((n if serial and sw.plastic else 0, 3))
+    nxt = np.zeros(n if serial else 0)
+    dm = mo.dm
+    swapped = False
+    status, nbad, done, ntrial = OK, 0, par.nsteps, 0
+    for step in range(par.nsteps):
+        f_now, f_next, f_mid = _step_cell(t, dt, prog, mo, cell)
+        for a in range(2):
+            for c in range(2):
+                dHn[a, c] = Hn[a, c] - H[a, c]
+        prescribe(mo.vel, loads, f_now, f_next, f_mid, dt)
+        # energy and macro stress: on the last step, or every step for the servo / energy tracking
+        diag = step == par.nsteps - 1 or servo or sw.track_work or finish
+        full = sw.plastic
+        if skip_ok and step > 0:  # (before the bonds pass: the bound starts from the bond stresses of now)
+            full, smax = _skip_step(armed, smax, umax, tmax, gsum, kap, mat.kmax, bs.bst)
+        if serial:
+            flags = (stable and step == 0 and not sw.dm_ready, full)
+            wk, fsum, ny = bonds_serial(flags, sw, (H, dH, par.shear_scale), topo, el, mat, mo, dm, bs, pl, acc, marg)
+        else:
             if stable:
+                volumetric(mo.kin, topo, dH, sw.periodic, bs.bf, dm)
+            wk, fsum = bonds(mo.kin, topo, H, dH, sw.periodic, dm, par.shear_scale, bs, sw.track_work)
+            ny = 0
+            if full:
+                ny = trial(topo, el, mat, sw.pstress, mo.s, bs, pl, marg)
+        work += wk
+        if full:
+            ntrial += 1
+            if skip_ok:
+                armed = _skip_arm(ny, marg, mat.kskip, kap, gsum)
+                if ny > 0:  # corrections change the bond stresses: S unknown
+                    smax = -1.0
+        # no element yields: the element pass needs no correction (the trial is the answer)
+        ctl = Step(f_now, dt, par.damp_local, par.damp_visc, par.max_step, lag, sw.periodic, sw.plastic and ny > 0,
+                   diag, skip_ok, A)
+        if serial:
+            r = elements_serial(topo, el, loads, mo, bs, pl, ctl, stable, dHn, nxt)
+            if stable:  # the next step's term is in nxt: the two arrays swap roles
                 dm, nxt = nxt, dm
                 swapped = not swapped
-            t += dt
-            st = _finish_step(t, out, work, fsum, bad, unbal, ekin, vsxx, vsyy, vsxy, vszz, vol,
-                              stop_ratio, step, diag)
-            if st != OK and st != -1:
-                res[0] = st
-                res[1] = bad
-                res[2] = step + 1
+        else:
+            r = elements(topo, el, loads, mo, bs, pl, ctl)
+        umax = r[7]  # the increments the next step's bonds will see
+        tmax = r[8]
+        t += dt
+        st = _finish_step(t, mo.out, work, fsum, r, vol, par.stop_ratio, step, diag)
+        if st != OK and st != CONVERGED:
+            status, nbad, done = st, r[0], step + 1
+            break
+        if st == CONVERGED or finish:
+            if diag:  # converged (the reporting step after convergence ends the call too)
+                done = step + 1
                 break
-            if st == -1 or finish:
-                if diag:  # converged (the reporting step after convergence ends the call too)
-                    res[0] = OK
-                    res[2] = step + 1
-                    break
-                finish = True  # converged: one more step that also reports energy and macro stress
-        if swapped:  # (dm and nxt swapped an odd number of times)
-            dm0[:] = dm
-    return res[0], res[1], res[2], res[3]
+            finish = True  # converged: one more step that also reports energy and macro stress
+    if swapped:  # (dm and nxt swapped an odd number of times)
+        mo.dm[:] = dm
+    return status, nbad, done, ntrial
+
+
+@njit
+def run_steps(par, sw, topo, el, mat, loads, prog, mo, bs, pl):
+    """Advance ``par.nsteps`` steps from time ``par.t0`` with the three parallel passes (four in
+    plastic scenes: the trial pass of :mod:`dem.plastic` follows the bonds pass, except on steps
+    where the bound of :func:`dem.plastic.skip_bounds` proves that no element can yield; the
+    element pass applies the matched correction while it gathers).
+
+    Returns (status, number of bad elements, steps done, steps that ran the trial). ``mo.out``
+    receives [time, unbalanced-force ratio, kinetic energy, internal work increment, Sxx, Syy,
+    Sxy, Szz (volume averages)] (columns ``OUT_*`` of :mod:`dem.state`). Stops early when
+    ``par.stop_ratio > 0`` and the unbalanced-force ratio falls below it."""
+    return _drive(False, par, sw, topo, el, mat, loads, prog, mo, bs, pl)
+
+
+@njit
+def run_steps_serial(par, sw, topo, el, mat, loads, prog, mo, bs, pl):
+    """``run_steps`` on one thread with the volumetric pass replaced by a scatter and, in plastic
+    scenes, the trial pass fused into the bond loop (:func:`bonds_serial`) and skipped on steps
+    where the bound of :func:`dem.plastic.skip_bounds` proves that no element can yield
+    (non-periodic scenes, stable scheme).
+
+    ``mo.dm`` leaves holding the next step's volumetric term (see :func:`elements_serial`);
+    ``sw.dm_ready`` says it does on entry (otherwise the first step gathers, like
+    ``volumetric``), so that results do not depend on how a run is cut into calls. Each pass runs
+    inside a one-iteration ``prange`` so that numba compiles it as a parallel region
+    (non-aliasing arrays): as plain serial code the loops are ~3x slower.
+    Same model as ``run_steps``; the volumetric and trial-stress sums are taken in another order
+    (round-off)."""
+    return _drive(True, par, sw, topo, el, mat, loads, prog, mo, bs, pl)

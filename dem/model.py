@@ -11,15 +11,38 @@ The pair-wise baseline switches the volume term off (``cG = 0``) and uses a norm
 ``lambda = E_n (1 - alpha)/4``, ``mu = E_n (1 + alpha)/4``, i.e. ``nu_2D = (1 - alpha)/(3 + alpha)``;
 by default alpha and E_n are fitted to the material's in-plane constants where that is possible
 (nu_2D <= 1/3).
+
+The kernels read the model as three bundles built once here (numba-compatible named tuples of
+the model's arrays): :class:`Topology` (bonds, their constants and the adjacency),
+:class:`Elements` (per-element constants) and :class:`Material` (hardening and skip tables).
+Columns of ``bcon`` and ``adj_f`` are addressed by the constants ``BC_*`` and ``AF_*``.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections import namedtuple
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .packing import Packing
+
+# bcon[b]: 1/(q_i hG_i + q_j hG_j), q_i cG_i, q_j cG_j, q_i, q_j, S_t
+BC_A, BC_CI, BC_CJ, BC_QI, BC_QJ, BC_ST = 0, 1, 2, 3, 4, 5
+# adj_f[k]: sign (+1: the element is the bond's i), the element's q, its volumetric weight
+# Keff q S_t / (V r0), the neighbour's weight of the same bond
+AF_SIGN, AF_Q, AF_W, AF_WNB = 0, 1, 2, 3
+
+#: bonds, their constants and the element -> bond adjacency (see :class:`Model`)
+Topology = namedtuple("Topology", ["bi", "bj", "sh", "bcon", "adj_ptr", "adj_b", "adj_nb", "adj_f", "adj_o",
+                                   "bond_ptr", "adj_mid"])
+#: per-element constants
+Elements = namedtuple("Elements", ["Vinv", "inv_m", "inv_J", "nuzz"])
+#: material tables of the plasticity passes: per-element material, hardening codes and
+#: parameters per material (:func:`dem.plastic.hardening_tables`), per-element 3G and
+#: E / (3 (1 - nu)), and the trial-skipping constants (:func:`dem.plastic.skip_bounds`; empty
+#: ``kskip``: the scene cannot skip)
+Material = namedtuple("Material", ["mat_id", "hcode", "hpar", "G3", "Ey", "kskip", "kmax"])
 
 
 def pairwise_constants(E2, nu2, alpha=None):
@@ -76,6 +99,29 @@ class Model:
     periodic: bool
     L0: np.ndarray            # (2, 2) periodic cell matrix (identity if not periodic)
     materials: tuple
+    topo: Topology = field(default=None, repr=False)     # the kernels' bundles (built in __post_init__)
+    elem: Elements = field(default=None, repr=False)
+    tables: Material = field(default=None, repr=False)   # (built by build_model: needs the scene)
+
+    def __post_init__(self):
+        p = self.packing
+        self.topo = Topology(p.bi, p.bj, self.sh, self.bcon, self.adj_ptr, self.adj_b, self.adj_nb, self.adj_f,
+                             self.adj_o, self.bond_ptr, self.adj_mid)
+        self.elem = Elements(self.Vinv, self.inv_m, self.inv_J, self.nuzz)
+
+    def material_tables(self, plastic: bool, skip: bool = True) -> Material:
+        """The :class:`Material` bundle: hardening tables of the materials, per-element 3G and
+        E / (3 (1 - nu)), and, where ``plastic`` and ``skip`` and the scheme allows it (stable
+        mean-stress scheme, no periodic cell), the bound constants for skipping the trial where
+        nothing can yield (:func:`dem.plastic.skip_bounds`)."""
+        from .plastic import hardening_tables, skip_bounds
+
+        hcode, hpar = hardening_tables(self.materials)
+        can_skip = skip and plastic and self.many_body and not self.lagged and not self.periodic
+        kskip, kmax = skip_bounds(self, self.shear_scale) if can_skip else (np.zeros((0, 5)), np.zeros(2))
+        G3 = 3.0 * np.array([m.G for m in self.materials])[self.mat_id]
+        Ey = np.array([m.E / (3.0 * (1.0 - m.nu)) for m in self.materials])[self.mat_id]
+        return Material(self.mat_id, hcode, hpar, G3, Ey, kskip, kmax)
 
     @property
     def n(self):
@@ -171,7 +217,9 @@ def build_model(scene, packing: Packing) -> Model:
     periodic = packing.cell is not None
     L0 = np.diag(packing.cell).astype(float) if periodic else np.eye(2)
     c_ = np.ascontiguousarray
-    return Model(packing, t, phys.plane, many_body, dem.mean_stress == "lagged", ids.astype(np.int32),
+    model = Model(packing, t, phys.plane, many_body, dem.mean_stress == "lagged", ids.astype(np.int32),
                  V, 1.0 / V, 1.0 / mass, 1.0 / J, c_(hG), c_(cG), c_(Keff), c_(nuzz), float(shear_scale),
                  c_(bcon), c_(sh), adj_ptr, adj_b, adj_nb, bond_ptr, adj_mid, c_(adj_f),
                  c_(adj_o), periodic, L0, mats)
+    model.tables = model.material_tables(scene.plastic)
+    return model

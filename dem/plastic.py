@@ -45,8 +45,10 @@ import numpy as np
 
 from scene.material import HARDENING_LINEAR, HARDENING_POWER, HARDENING_VOCE
 
-from .jit import njit, prange
 from .gather import gather
+from .jit import njit, prange
+from .model import AF_W
+from .state import S_XX, S_YY, S_ZZ
 
 ELASTIC = -1  # hardening code of a material without yield stress
 
@@ -82,7 +84,7 @@ def skip_bounds(model, shear_scale, safety=1.05):
     bi, bj = model.packing.bi, model.packing.bj
     n = model.Vinv.shape[0]
     W = np.zeros(n)
-    np.add.at(W, np.repeat(np.arange(n), np.diff(model.adj_ptr)), np.abs(model.adj_f[:, 2].astype(np.float64)))
+    np.add.at(W, np.repeat(np.arange(n), np.diff(model.adj_ptr)), np.abs(model.adj_f[:, AF_W].astype(np.float64)))
     a, c1, c2, qi, qj, St = bc.T
     ss = abs(float(shear_scale))
     X = 2.0 * a * (1.0 + np.abs(c1) * W[bi] + np.abs(c2) * W[bj] + ss)
@@ -220,7 +222,8 @@ def _return_plane_strain(si2, c, hpar, row, ep, G3):
 def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl,
                  marg):
     """Return map of element i from its trial average stress (sxx, syy, sxy): sets M_i and
-    commits dep to ep.
+    commits dep to ep (the arrays of :class:`dem.model.Material` and :class:`dem.state.Plastic`
+    one by one: inside a parallel region numba takes no bundle of arrays, see :mod:`dem.kernels`).
 
     Of a yielding element (M_i < 1) ``szz_pl`` receives the returned sigma_zz of (22), ``mt``
     the return centre (plane strain: the trial mean stress), ``sint_tr`` the trial intensity
@@ -246,7 +249,7 @@ def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress
                 szz_pl[i] = 0.0
                 return
     else:
-        szz = s[i, 3] + nuzz[i] * ((sxx - s[i, 0]) + (syy - s[i, 1]))
+        szz = s[i, S_ZZ] + nuzz[i] * ((sxx - s[i, S_XX]) + (syy - s[i, S_YY]))
         if c >= 0:
             si2 = 0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy * sxy
             if _may_yield(si2, c, hpar, row, ep[i], i, marg):
@@ -264,16 +267,34 @@ def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress
 
 
 @njit(parallel=True)
-def trial(adj_ptr, adj_b, adj_f, bf, Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt,
-          sint_tr, szz_pl, marg):
+def trial(topo, el, mat, pstress, s, bs, pl, marg):
     """The trial pass: the trial average stress of every element, gathered from the trial bond
-    forces, and its return map (:func:`trial_stress`; ``marg``: margins, or empty). Returns how
-    many elements yield."""
+    forces ``bs.bf``, and its return map (:func:`trial_stress`; ``marg``: margins, or empty).
+    Returns how many elements yield."""
     ny = 0
+    Vinv = el.Vinv
+    nuzz = el.nuzz
+    adj_ptr = topo.adj_ptr
+    adj_b = topo.adj_b
+    adj_f = topo.adj_f
+    adj_nb = topo.adj_nb
+    bcon = topo.bcon
+    mat_id = mat.mat_id
+    hcode = mat.hcode
+    hpar = mat.hpar
+    G3 = mat.G3
+    Ey = mat.Ey
+    bf = bs.bf
+    bst = bs.bst
+    ep = pl.ep
+    Mi = pl.Mi
+    mt = pl.mt
+    sint_tr = pl.sint_tr
+    szz_pl = pl.szz_pl
     for i in prange(Vinv.shape[0]):
-        _, _, _, sxx, syy, sxy = gather(i, adj_ptr, adj_b, adj_f, bf, Vinv, False, (adj_b, Mi, mt, bf, bf))
-        trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr,
-                     szz_pl, marg)
+        _, _, _, sxx, syy, sxy = gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, False, Mi, mt, bst)
+        trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl,
+                     marg)
         if Mi[i] < 1.0:
             ny += 1
     return ny

@@ -71,6 +71,7 @@ class Simulation:
             self.damp_visc = 2.0 * d.damping_coefficient * omega1
         self.max_step = 0.05 * float(np.min(self.packing.d))
         self._out = np.zeros(8)
+        self._prog = None
         self.prog_t = np.asarray(scene.loading.times, float)
         self.prog_f = np.asarray(scene.loading.factors, float)
         self.prog_E = self.prog_f[:, None] * self.bc.E_macro[None, :]
@@ -82,18 +83,10 @@ class Simulation:
         if self.plastic and not self.model.many_body:
             raise SceneError("plasticity needs the many-body model (the pair-wise baseline is elastic)",
                              "dem.model")
-        from .plastic import hardening_tables, skip_bounds
-
-        self.hcode, self.hpar = hardening_tables(scene.materials)
-        # bound constants for skipping the trial where nothing can yield
         self.trial_steps = 0  # steps that ran the plastic trial (the others provably had no yield)
-        m = self.model  # the bound holds for the stable scheme without a periodic cell
-        can_skip = self.plastic and m.many_body and not m.lagged and not m.periodic
-        self.kskip, self.kmax = (skip_bounds(m, m.shear_scale) if can_skip
-                                 else (np.zeros((0, 5)), np.zeros(2)))
-        self.G3 = 3.0 * np.array([m_.G for m_ in scene.materials])[self.model.mat_id]
-        self.Ey = np.array([m_.E / (3.0 * (1.0 - m_.nu)) for m_ in scene.materials])[self.model.mat_id]
         self.pstress = scene.physics.plane == "stress"
+        self._mat = self.model.tables  # hardening and skip tables, built by the model
+        self._good = None  # the buffer of the last good state (State.copy_into)
         self.free_C = _mixed_control(scene, self.bc.free)
 
     # ------------------------------------------------------------------ set-up
@@ -107,6 +100,36 @@ class Simulation:
                              "(see Model.critical_dt); use a smaller dt, dt = 0 for the "
                              "automatic step, or force_dt = true to run anyway", "dem.dt")
         return float(dt)
+
+    # the loading programme: assigning any part rebuilds the kernels' bundle at the next call
+    prog_t = property(lambda self: self._prog_t, lambda self, v: self._set_prog("_prog_t", v))
+    prog_f = property(lambda self: self._prog_f, lambda self, v: self._set_prog("_prog_f", v))
+    prog_E = property(lambda self: self._prog_E, lambda self, v: self._set_prog("_prog_E", v))
+
+    def _set_prog(self, name, value):
+        setattr(self, name, value)
+        self._prog = None
+
+    def _programme(self):
+        if self._prog is None:
+            c_ = np.ascontiguousarray
+            self._prog = kernels.Programme(c_(self._prog_t, dtype=float), c_(self._prog_f, dtype=float),
+                                           c_(self._prog_E, dtype=float), self.free_C, self.model.L0)
+        return self._prog
+
+    @property
+    def tables(self):
+        """The model's material, hardening and skip tables (:class:`dem.model.Material`)."""
+        return self._mat
+
+    @property
+    def kskip(self):
+        """Per-element constants of the trial-skipping bound (empty: no skipping)."""
+        return self._mat.kskip
+
+    @kskip.setter
+    def kskip(self, value):
+        self._mat = self._mat._replace(kskip=np.ascontiguousarray(value, dtype=float))
 
     @property
     def n(self):
@@ -124,29 +147,23 @@ class Simulation:
         """Run up to ``nsteps`` steps; return the number done. Raises SimulationError on blow-up."""
         if nsteps <= 0:
             return 0
-        m, s, b = self.model, self.state, self.bc
-        good = s.copy()
+        m, s = self.model, self.state
+        self._good = good = s.copy_into(self._good)  # (into the buffer of the last call: no allocation)
         serial = self.kernel == "serial" or (self.kernel == "auto" and numba.get_num_threads() == 1)
         run = kernels.run_steps_serial if serial else kernels.run_steps
-        extra = (m.bond_ptr, m.adj_mid, s.dm_ready, self.kskip, self.kmax) if serial else (self.kskip, self.kmax)
-        r = run(
-            int(nsteps), s.t, self.dt, self.prog_t, self.prog_f, m.lagged, m.many_body, track_work,
-            m.adj_ptr, m.adj_b, m.adj_nb, m.adj_f, m.adj_o, m.packing.bi, m.packing.bj, m.sh, m.bcon,
-            m.periodic, m.Vinv, m.inv_m, m.inv_J, m.nuzz, m.shear_scale,
-            b.fext, b.fixmask, b.p_elem, b.p_comp, b.p_val, b.p_kind, self.prog_E, s.E_free, self.free_C, m.L0,
-            s.H_prev,
-            self.damp_local, self.damp_visc, self.max_step, stop_ratio,
-            s.kin, s.vel, s.s, s.f, s.m_prev, s.dm, s.bst, s.bf, self._out,
-            self.plastic, m.mat_id, self.hcode, self.hpar, self.G3, self.Ey, self.pstress, s.ep, s.Mi, s.mt,
-            s.sint_tr, s.szz_pl,
-            *extra)
-        status, done = r[0], r[2]
-        self.trial_steps += int(r[3])
+        par = kernels.Params(int(nsteps), float(s.t), self.dt, m.shear_scale, self.damp_local, self.damp_visc,
+                             self.max_step, float(stop_ratio))
+        sw = kernels.Switches(m.lagged, m.many_body, m.periodic, self.plastic, self.pstress, bool(track_work),
+                              bool(s.dm_ready))
+        status, _, done, ntrial = run(par, sw, m.topo, m.elem, self._mat, self.bc.loads, self._programme(),
+                                      *s.bundles(self._out))
+        self.trial_steps += int(ntrial)
         s.dm_ready = serial and m.many_body and not m.lagged
         s.t = float(self._out[0])
         s.step += int(done)
         s.work += float(self._out[3])
         if status != kernels.OK:
+            self._good = None
             self._blow_up(status, good, s.step)
         self.history.rows.append([s.t, self.load_factor(), *self._out[1:]])
         return int(done)
@@ -224,7 +241,7 @@ class Simulation:
         t_stop = self.state.t + max_time
         # hold the load: extend the programme with a flat tail
         while self.state.t < t_stop:
-            self._extend_programme(t_stop)
+            self.extend_programme(t_stop)
             n = min(chunk, int(math.ceil((t_stop - self.state.t) / self.dt)))
             done = self.advance(n, stop_ratio=tol)
             if progress is not None:
@@ -233,11 +250,14 @@ class Simulation:
                 return True
         return False
 
-    def _extend_programme(self, t_stop):
+    def extend_programme(self, t_stop):
+        """Hold the last load until ``t_stop``: extend the programme with a flat tail."""
         if self.prog_t[-1] < t_stop:
             self.prog_t = np.append(self.prog_t, t_stop + 1.0)
             self.prog_f = np.append(self.prog_f, self.prog_f[-1])
             self.prog_E = np.vstack([self.prog_E, self.prog_E[-1:]])
+
+    _extend_programme = extend_programme  # (the old name, called by dem/run.py)
 
     def set_macro_strain_path(self, times, strains):
         """Drive a periodic cell along an arbitrary macroscopic strain path: ``strains[k]`` =

@@ -1,11 +1,43 @@
-"""Simulation state as a structure of arrays, with checkpoints that resume bit-identically."""
+"""Simulation state as a structure of arrays, with checkpoints that resume bit-identically.
+
+The kernels read the state as three bundles (numba-compatible named tuples of the same arrays,
+no copies; :meth:`State.bundles`): :class:`Motion` (per element and the cell), :class:`BondState`
+(per bond) and :class:`Plastic` (per element, plasticity). Columns are addressed by the
+module-level constants below (numba freezes globals, so they cost nothing in compiled code).
+
+Room for the next issues, in the same style: the per-bond status of fracture (linked / unlinked /
+separated, a pair-state enum as in LIGGGHTS' MCA) goes into :class:`BondState` as a ``status``
+(B,) int8 array beside ``bst`` and ``bf``; per-contact history (contact list, friction
+displacement) will be a bundle of its own, passed to the drivers as one more argument.
+"""
 from __future__ import annotations
 
 import os
 import tempfile
+from collections import namedtuple
 from dataclasses import dataclass, fields
 
 import numpy as np
+
+# kin[i]: position, displacement increment of the last step, rotation increment
+K_X, K_Y, K_DUX, K_DUY, K_DTH = 0, 1, 2, 3, 4
+# vel[i]: velocity at the half step, angular velocity, rotation
+V_X, V_Y, V_W, V_ROT = 0, 1, 2, 3
+# s[i]: average stress
+S_XX, S_YY, S_XY, S_ZZ = 0, 1, 2, 3
+# bst[b]: bond length of the last step, central and tangential pair stress
+BS_R, BS_SIG, BS_TAU = 0, 1, 2
+# bf[b]: bond normal (from i to j) and force on i
+BF_NX, BF_NY, BF_FX, BF_FY = 0, 1, 2, 3
+# the report the kernels write (Simulation.report)
+OUT_T, OUT_RATIO, OUT_EKIN, OUT_WORK, OUT_SXX, OUT_SYY, OUT_SXY, OUT_SZZ = range(8)
+
+#: per-element motion and the periodic cell (``out``: the report of the last step)
+Motion = namedtuple("Motion", ["kin", "vel", "s", "f", "m_prev", "dm", "H_prev", "E_free", "out"])
+#: per-bond state (fracture will add ``status``, see the module docstring)
+BondState = namedtuple("BondState", ["bst", "bf"])
+#: per-element plastic state
+Plastic = namedtuple("Plastic", ["ep", "Mi", "mt", "sint_tr", "szz_pl"])
 
 
 @dataclass
@@ -67,6 +99,28 @@ class State:
     @property
     def tau(self):
         return self.bst[:, 2]
+
+    def bundles(self, out):
+        """(Motion, BondState, Plastic) of this state's arrays (views, no copies); ``out`` is the
+        report array the kernels write."""
+        return (Motion(self.kin, self.vel, self.s, self.f, self.m_prev, self.dm, self.H_prev, self.E_free, out),
+                BondState(self.bst, self.bf), Plastic(self.ep, self.Mi, self.mt, self.sint_tr, self.szz_pl))
+
+    def copy_into(self, other: "State | None") -> "State":
+        """A copy of this state written into ``other``'s arrays where their shapes match (no
+        allocation: the per-call copy of the last good state), else a fresh copy."""
+        arrays = [f.name for f in fields(self) if isinstance(getattr(self, f.name), np.ndarray)]
+        if other is None or any(not isinstance(getattr(other, a), np.ndarray)
+                                or getattr(other, a).shape != getattr(self, a).shape
+                                or getattr(other, a).dtype != getattr(self, a).dtype for a in arrays):
+            return self.copy()
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                np.copyto(getattr(other, f.name), v)
+            else:
+                setattr(other, f.name, v)
+        return other
 
     def copy(self) -> "State":
         kw = {f.name: (getattr(self, f.name).copy() if isinstance(getattr(self, f.name), np.ndarray)

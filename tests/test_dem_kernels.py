@@ -7,6 +7,7 @@ from dem import kernels as K
 from dem.homogeneous import periodic_scene
 from dem.packing_random import random_packing
 from dem.simulation import Simulation
+from dem.state import BondState, Motion
 from scene import PeriodicCell, material
 
 
@@ -68,17 +69,18 @@ def test_kernels_match_numpy_reference(random_sim):
     bst = s.bst.copy()
     bf = s.bf.copy()
     dH = np.zeros((2, 2))
-    K.bonds(s.kin, m.packing.bi, m.packing.bj, m.sh, s.H_prev, dH, m.periodic, m.bcon, dm, m.shear_scale,
-            bst, bf, False)
+    K.bonds(s.kin, m.topo, s.H_prev, dH, m.periodic, dm, m.shear_scale, BondState(bst, bf), False)
     rtol = 2e-6  # the kernels keep bond constants in single precision
     assert np.allclose(bst[:, 1], sig, rtol=rtol, atol=rtol * np.abs(sig).max())
     assert np.allclose(bst[:, 2], tau, rtol=rtol, atol=rtol * np.abs(tau).max())
     kin, vel, st, f = s.kin.copy(), s.vel.copy(), s.s.copy(), s.f.copy()
     fixmask = np.full(sim.n, 7, dtype=np.int8)  # freeze motion, keep the gathered force in f
-    K.elements(m.adj_ptr, m.adj_b, m.adj_f, bf, m.Vinv, m.nuzz, False, s.m_prev.copy(), dm.copy(),
-               np.zeros((sim.n, 2)), 0.0, m.inv_m, m.inv_J, fixmask, 0.0, 0.0, sim.dt, np.zeros((2, 2)),
-               False, kin, vel, st, f, 1.0, False, np.zeros(sim.n),
-               (m.adj_nb, s.Mi, s.mt, m.bcon, s.bst), True, False)
+    loads = sim.bc.loads._replace(fext=np.zeros((sim.n, 2)), fixmask=fixmask)
+    mo = Motion(kin, vel, st, f, s.m_prev.copy(), dm.copy(), s.H_prev, s.E_free, np.zeros(8))
+    ctl = K.Step(load=0.0, dt=sim.dt, damp_local=0.0, damp_visc=0.0, max_step=1.0, lagged=False, affine=False,
+                 corr=False, diag=True, incr=False, A=np.zeros((2, 2)))
+    _, _, pl = s.bundles(np.zeros(8))
+    K.elements(m.topo, m.elem, loads, mo, BondState(s.bst, bf), pl, ctl)
     scale = np.abs(F).max() + np.abs(f).max()
     assert np.allclose(f, F, atol=rtol * scale)
     ss = np.abs(stress).max()
@@ -95,7 +97,7 @@ def test_volumetric_kernel_matches_reference(random_sim):
     kin = s.kin.copy()
     kin[:, 2:4] = du
     dm = np.zeros(sim.n)
-    K.volumetric(kin, m.adj_ptr, m.adj_b, m.adj_nb, m.adj_f, m.adj_o, np.zeros((2, 2)), m.periodic, s.bf, dm)
+    K.volumetric(kin, m.topo, np.zeros((2, 2)), m.periodic, s.bf, dm)
     p = sim.packing
     dr = np.einsum("ij,ij->i", du[p.bj] - du[p.bi], s.bf[:, :2])
     r0 = np.linalg.norm(p.bond_vectors(), axis=1)
@@ -120,7 +122,7 @@ def test_serial_volumetric_scatter_matches_gather(random_sim):
     m, s = sim.model, sim.state
     assert s.dm_ready
     ref = np.zeros(sim.n)
-    K.volumetric(s.kin, m.adj_ptr, m.adj_b, m.adj_nb, m.adj_f, m.adj_o, np.zeros((2, 2)), m.periodic, s.bf, ref)
+    K.volumetric(s.kin, m.topo, np.zeros((2, 2)), m.periodic, s.bf, ref)
     assert np.abs(ref).max() > 0
     assert np.allclose(s.dm, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
