@@ -38,7 +38,7 @@ One step skeleton (:func:`_drive`, serial code) serves both drivers; each suppli
 (the literal ``serial`` argument selects them at compile time): the parallel driver calls the
 parallel passes ``volumetric``, ``bonds``, :func:`dem.plastic.trial` and ``elements``, the
 one-thread driver the fused bond loop (:func:`bonds_serial`) and the element pass with the
-volumetric scatter (:func:`elements_serial`), each a one-iteration parallel region.
+volumetric scatter (``elements`` (``serial``)), each a one-iteration parallel region.
 
 Bundles stop at the parallel regions (numba 0.68, measured): a bundle of arrays used inside a
 ``prange`` body is either refused as a region argument ("scalar type ... given for non scalar
@@ -323,7 +323,7 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
 
 
 @njit(parallel=True)
-def elements(topo, el, loads, mo, bs, pl, ctl):
+def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
     """Gather forces, moments and the average stress; integrate (leapfrog).
 
     ``bs.bf[b]`` = [nx, ny, fx, fy] of bond b (from its i to its j; force on i), used with the
@@ -333,7 +333,14 @@ def elements(topo, el, loads, mo, bs, pl, ctl):
     cell for this step (used when ``ctl.affine``): every position moves by ``A x`` in addition to
     ``dt v``. Returns (number of runaway or non-finite elements, unbalanced force |F|_1 over free
     DOFs, kinetic energy, volume-weighted stress sums xx, yy, xy, zz, and when ``ctl.incr`` the
-    largest displacement and rotation increments max(|dux| + |duy|), max |dtheta|)."""
+    largest displacement and rotation increments max(|dux| + |duy|), max |dtheta|).
+
+    ``serial``: the one-thread driver's pass, one parallel region of one iteration, elements in
+    order; in the stable scheme (``stable``) it also scatters the next step's volumetric term
+    into ``nxt`` as each element moves: each of its bonds whose other end has moved already (the
+    element is the bond's j, ``adj_ptr[i] .. adj_mid[i]-1``) adds its share to both ends (serial
+    code may scatter, and the data are in cache; ``dHn``: the next step's cell increment).
+    Otherwise a parallel loop over the elements (``stable``, ``dHn``, ``nxt`` unused)."""
     adj_ptr = topo.adj_ptr
     adj_mid = topo.adj_mid
     adj_b = topo.adj_b
@@ -369,6 +376,46 @@ def elements(topo, el, loads, mo, bs, pl, ctl):
     diag = ctl.diag
     incr = ctl.incr
     A = ctl.A
+    if serial:
+        res = np.zeros(9)  # the sums of ``elements``, bad elements first
+        for _c in prange(1):
+            sums = np.zeros(9)
+            for ie in range(kin.shape[0]):
+                i = np.uint64(ie)  # (unsigned: no wraparound code)
+                sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag)
+                r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J,
+                             fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, sc)
+                sums[0] += r[0]
+                sums[1] += r[1]
+                sums[2] += r[2]
+                sums[3] += r[3]
+                sums[4] += r[4]
+                sums[5] += r[5]
+                sums[6] += r[6]
+                if incr:
+                    sums[7] = max(sums[7], abs(kin[i, K_DUX]) + abs(kin[i, K_DUY]))
+                    sums[8] = max(sums[8], abs(kin[i, K_DTH]))
+                if stable:
+                    # the next step's volumetric term, once per bond at its j end (its i moved
+                    # earlier): both ends add w n . (du_j - du_i + dH_next s)
+                    uxi = kin[i, K_DUX]
+                    uyi = kin[i, K_DUY]
+                    own = 0.0
+                    for ks in range(adj_ptr[i], adj_mid[i]):
+                        k = np.uint64(ks)
+                        b = np.uint64(adj_b[k])
+                        o = np.uint64(adj_nb[k])
+                        px = uxi - kin[o, K_DUX]
+                        py = uyi - kin[o, K_DUY]
+                        if affine:  # (periodic; adj_o: the image of the neighbour, here -s)
+                            px -= dHn[0, 0] * adj_o[k, 0] + dHn[0, 1] * adj_o[k, 1]
+                            py -= dHn[1, 0] * adj_o[k, 0] + dHn[1, 1] * adj_o[k, 1]
+                        proj = bf[b, BF_NX] * px + bf[b, BF_NY] * py
+                        own += adj_f[k, AF_W] * proj
+                        nxt[o] += adj_f[k, AF_WNB] * proj
+                    nxt[i] = own  # (its first write this step: later elements add to it)
+            res[:] = sums
+        return int(res[0]), res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8]
     bad = 0
     unbal = 0.0
     ekin = 0.0
@@ -394,90 +441,6 @@ def elements(topo, el, loads, mo, bs, pl, ctl):
             umax = max(umax, abs(kin[i, K_DUX]) + abs(kin[i, K_DUY]))
             tmax = max(tmax, abs(kin[i, K_DTH]))
     return bad, unbal, ekin, vsxx, vsyy, vsxy, vszz, umax, tmax
-
-
-@njit(parallel=True)
-def elements_serial(topo, el, loads, mo, bs, pl, ctl, stable, dHn, nxt):
-    """``elements`` on one thread (one parallel region of one iteration, elements in order), in
-    the stable scheme with the next step's volumetric term scattered into ``nxt`` as each element
-    moves: each of its bonds whose other end has moved already (the element is the bond's j,
-    ``adj_ptr[i] .. adj_mid[i]-1``) adds its share to both ends (serial code may scatter, and the
-    data are in cache; ``dHn``: the next step's cell increment). Returns what ``elements``
-    returns."""
-    adj_ptr = topo.adj_ptr
-    adj_mid = topo.adj_mid
-    adj_b = topo.adj_b
-    adj_nb = topo.adj_nb
-    adj_f = topo.adj_f
-    adj_o = topo.adj_o
-    bcon = topo.bcon
-    Vinv = el.Vinv
-    nuzz = el.nuzz
-    inv_m = el.inv_m
-    inv_J = el.inv_J
-    fext = loads.fext
-    fixmask = loads.fixmask
-    kin = mo.kin
-    vel = mo.vel
-    s = mo.s
-    f = mo.f
-    m_prev = mo.m_prev
-    dm = mo.dm
-    bst = bs.bst
-    bf = bs.bf
-    Mi = pl.Mi
-    mt = pl.mt
-    szz_pl = pl.szz_pl
-    load = ctl.load
-    dt = ctl.dt
-    damp_local = ctl.damp_local
-    damp_visc = ctl.damp_visc
-    max_step = ctl.max_step
-    lagged = ctl.lagged
-    affine = ctl.affine
-    corr = ctl.corr
-    diag = ctl.diag
-    incr = ctl.incr
-    A = ctl.A
-    res = np.zeros(9)  # the sums of ``elements``, bad elements first
-    for _c in prange(1):
-        sums = np.zeros(9)
-        for ie in range(kin.shape[0]):
-            i = np.uint64(ie)  # (unsigned: no wraparound code)
-            sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag)
-            r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J,
-                         fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, sc)
-            sums[0] += r[0]
-            sums[1] += r[1]
-            sums[2] += r[2]
-            sums[3] += r[3]
-            sums[4] += r[4]
-            sums[5] += r[5]
-            sums[6] += r[6]
-            if incr:
-                sums[7] = max(sums[7], abs(kin[i, K_DUX]) + abs(kin[i, K_DUY]))
-                sums[8] = max(sums[8], abs(kin[i, K_DTH]))
-            if stable:
-                # the next step's volumetric term, once per bond at its j end (its i moved
-                # earlier): both ends add w n . (du_j - du_i + dH_next s)
-                uxi = kin[i, K_DUX]
-                uyi = kin[i, K_DUY]
-                own = 0.0
-                for ks in range(adj_ptr[i], adj_mid[i]):
-                    k = np.uint64(ks)
-                    b = np.uint64(adj_b[k])
-                    o = np.uint64(adj_nb[k])
-                    px = uxi - kin[o, K_DUX]
-                    py = uyi - kin[o, K_DUY]
-                    if affine:  # (periodic; adj_o: the image of the neighbour, here -s)
-                        px -= dHn[0, 0] * adj_o[k, 0] + dHn[0, 1] * adj_o[k, 1]
-                        py -= dHn[1, 0] * adj_o[k, 0] + dHn[1, 1] * adj_o[k, 1]
-                    proj = bf[b, BF_NX] * px + bf[b, BF_NY] * py
-                    own += adj_f[k, AF_W] * proj
-                    nxt[o] += adj_f[k, AF_WNB] * proj
-                nxt[i] = own  # (its first write this step: later elements add to it)
-        res[:] = sums
-    return int(res[0]), res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8]
 
 
 @njit
@@ -754,7 +717,7 @@ def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
 def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
     """The step skeleton of both drivers: ``par.nsteps`` steps from ``par.t0``; ``serial`` (a
     literal: the passes are chosen at compile time) selects the one-thread passes
-    (:func:`bonds_serial`, :func:`elements_serial`) or the parallel ones (``volumetric``,
+    (:func:`bonds_serial`, ``elements`` (``serial``)) or the parallel ones (``volumetric``,
     ``bonds``, :func:`dem.plastic.trial`, ``elements``). Returns (status, bad elements, steps
     done, steps that ran the trial); ``mo.out`` receives the report of the last step."""
     n = el.Vinv.shape[0]
@@ -823,12 +786,12 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
         ctl = Step(f_now, dt, par.damp_local, par.damp_visc, par.max_step, lag, sw.periodic, sw.plastic and ny > 0,
                    diag, skip_ok, A)
         if serial:
-            r = elements_serial(topo, el, loads, mo, bs, pl, ctl, stable, dHn, nxt)
+            r = elements(topo, el, loads, mo, bs, pl, ctl, True, stable, dHn, nxt)
             if stable:  # the next step's term is in nxt: the two arrays swap roles
                 dm, nxt = nxt, dm
                 swapped = not swapped
         else:
-            r = elements(topo, el, loads, mo, bs, pl, ctl)
+            r = elements(topo, el, loads, mo, bs, pl, ctl, False, False, dHn, nxt)
         umax = r[7]  # the increments the next step's bonds will see
         tmax = r[8]
         t += dt
@@ -867,7 +830,7 @@ def run_steps_serial(par, sw, topo, el, mat, loads, prog, mo, bs, pl):
     where the bound of :func:`dem.plastic.skip_bounds` proves that no element can yield
     (non-periodic scenes, stable scheme).
 
-    ``mo.dm`` leaves holding the next step's volumetric term (see :func:`elements_serial`);
+    ``mo.dm`` leaves holding the next step's volumetric term (see ``elements`` (``serial``));
     ``sw.dm_ready`` says it does on entry (otherwise the first step gathers, like
     ``volumetric``), so that results do not depend on how a run is cut into calls. Each pass runs
     inside a one-iteration ``prange`` so that numba compiles it as a parallel region

@@ -80,7 +80,7 @@ def test_kernels_match_numpy_reference(random_sim):
     ctl = K.Step(load=0.0, dt=sim.dt, damp_local=0.0, damp_visc=0.0, max_step=1.0, lagged=False, affine=False,
                  corr=False, diag=True, incr=False, A=np.zeros((2, 2)))
     _, _, pl = s.bundles(np.zeros(8))
-    K.elements(m.topo, m.elem, loads, mo, BondState(s.bst, bf), pl, ctl)
+    K.elements(m.topo, m.elem, loads, mo, BondState(s.bst, bf), pl, ctl, False, False, np.zeros((2, 2)), np.zeros(0))
     scale = np.abs(F).max() + np.abs(f).max()
     assert np.allclose(f, F, atol=rtol * scale)
     ss = np.abs(stress).max()
