@@ -11,7 +11,9 @@ on a 36-element cell took 10 s, 32 s, 177 s). demfem therefore asks for ``omp`` 
 safe for calls from several Python threads, as a threaded dask worker makes; not fork-safe once
 its threads run) and falls back to ``workqueue`` (which aborts on concurrent calls from several
 threads) where no OpenMP runtime loads. ``NUMBA_THREADING_LAYER`` in the environment, when set,
-is kept. The measured per-call times are in ``benchmarks/dem_overhead.py``'s docstring.
+is kept. Measured per-call times of one-step calls (``benchmarks/dem_overhead.py``, 36
+elements, 2 threads, ms): omp 0.054-0.065 with the one-thread kernel that ``auto`` takes there,
+workqueue 0.13-0.20; tbb grows (0.48, 1.32, 2.73 over three batches, parallel kernel).
 """
 import os
 

@@ -24,6 +24,13 @@ from .progress import Progress
 from .state import State
 
 
+#: ``kernel="auto"`` steps scenes of fewer elements with the one-thread kernel whatever the thread
+#: count: there the parallel passes' thread launches (three or four per step) cost more than the
+#: work (36 elements, 2 threads: see benchmarks/dem_overhead.py; the threshold itself is a choice,
+#: not a measured crossover)
+SERIAL_BELOW = 4096
+
+
 class SimulationError(RuntimeError):
     """A run that cannot continue (blow-up); ``state`` holds the last good state."""
 
@@ -45,8 +52,10 @@ class Simulation:
     """Build with a :class:`scene.Scene`; optional ``packing`` overrides the scene's one."""
 
     def __init__(self, scene, packing=None, dt=None, kernel="auto"):
-        """``kernel``: "auto" (``serial`` on one numba thread, else ``parallel``), "serial" (one
-        thread, volumetric term scattered, see ``kernels.run_steps_serial``) or "parallel"."""
+        """``kernel``: "auto" (``serial`` on one numba thread or below ``SERIAL_BELOW`` elements,
+        else ``parallel``), "serial" (one thread, volumetric term scattered, see
+        ``kernels.run_steps_serial``; it runs on one numba thread whatever the thread count) or
+        "parallel"."""
         if kernel not in ("auto", "serial", "parallel"):
             raise ValueError(f"kernel must be 'auto', 'serial' or 'parallel', got {kernel!r}")
         self.scene = scene
@@ -149,14 +158,21 @@ class Simulation:
             return 0
         m, s = self.model, self.state
         self._good = good = s.copy_into(self._good)  # (into the buffer of the last call: no allocation)
-        serial = self.kernel == "serial" or (self.kernel == "auto" and numba.get_num_threads() == 1)
+        threads = numba.get_num_threads()
+        serial = self.kernel == "serial" or (self.kernel == "auto" and (threads == 1 or self.n < SERIAL_BELOW))
         run = kernels.run_steps_serial if serial else kernels.run_steps
         par = kernels.Params(int(nsteps), float(s.t), self.dt, m.shear_scale, self.damp_local, self.damp_visc,
                              self.max_step, float(stop_ratio))
         sw = kernels.Switches(m.lagged, m.many_body, m.periodic, self.plastic, self.pstress, bool(track_work),
                               bool(s.dm_ready))
-        status, _, done, ntrial = run(par, sw, m.topo, m.elem, self._mat, self.bc.loads, self._programme(),
-                                      *s.bundles(self._out))
+        if serial and threads > 1:  # (one thread launches no pool: its one-iteration regions wake nobody)
+            numba.set_num_threads(1)
+        try:
+            status, _, done, ntrial = run(par, sw, m.topo, m.elem, self._mat, self.bc.loads, self._programme(),
+                                          *s.bundles(self._out))
+        finally:
+            if serial and threads > 1:
+                numba.set_num_threads(threads)
         self.trial_steps += int(ntrial)
         s.dm_ready = serial and m.many_body and not m.lagged
         s.t = float(self._out[0])

@@ -107,19 +107,13 @@ class State:
                 BondState(self.bst, self.bf), Plastic(self.ep, self.Mi, self.mt, self.sint_tr, self.szz_pl))
 
     def copy_into(self, other: "State | None") -> "State":
-        """A copy of this state written into ``other``'s arrays where their shapes match (no
-        allocation: the per-call copy of the last good state), else a fresh copy."""
-        arrays = [f.name for f in fields(self) if isinstance(getattr(self, f.name), np.ndarray)]
-        if other is None or any(not isinstance(getattr(other, a), np.ndarray)
-                                or getattr(other, a).shape != getattr(self, a).shape
-                                or getattr(other, a).dtype != getattr(self, a).dtype for a in arrays):
+        """A copy of this state written into ``other``'s arrays when it is a buffer of the same
+        shapes (no allocation: the per-call copy of the last good state), else a fresh copy."""
+        if other is None or other.kin.shape != self.kin.shape or other.bst.shape != self.bst.shape:
             return self.copy()
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, np.ndarray):
-                np.copyto(getattr(other, f.name), v)
-            else:
-                setattr(other, f.name, v)
+        for name in _ARRAYS:
+            np.copyto(getattr(other, name), getattr(self, name))
+        other.t, other.step, other.work, other.dm_ready = self.t, self.step, self.work, self.dm_ready
         return other
 
     def copy(self) -> "State":
@@ -155,3 +149,6 @@ class State:
                 val = z[f.name]
                 kw[f.name] = val.copy() if val.ndim else val[()].item()
         return cls(**kw), meta
+
+
+_ARRAYS = [f.name for f in fields(State) if f.type in ("np.ndarray", np.ndarray)]
