@@ -115,3 +115,19 @@ def test_argument_count_check_flags_a_long_signature():
     mod.wide = njit(wide, cache=False)
     mod.inlined = njit(inlined, inline="always", cache=False)
     assert _too_many_args(mod) == ["wide (13)"]
+
+
+def test_dem_public_face_and_its_example(monkeypatch):
+    """``import dem`` gives Simulation, SimulationError, make_packing and run_scene, and the
+    package docstring's example runs as written (from the repository root)."""
+    import doctest
+
+    import dem
+    from dem.run import run_scene
+    from dem.simulation import Simulation
+
+    assert sorted(dem.__all__) == ["Simulation", "SimulationError", "make_packing", "run_scene"]
+    assert dem.Simulation is Simulation and dem.run_scene is run_scene
+    monkeypatch.chdir(ROOT)
+    res = doctest.testmod(dem)
+    assert res.attempted >= 5 and res.failed == 0
