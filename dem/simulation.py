@@ -23,7 +23,6 @@ from .packing import make_packing
 from .progress import Progress
 from .state import State
 
-
 #: ``kernel="auto"`` steps scenes of fewer elements with the one-thread kernel whatever the thread
 #: count: there the parallel passes' thread launches (three or four per step) cost more than the
 #: work (36 elements, 2 threads: see benchmarks/dem_overhead.py; the threshold itself is a choice,

@@ -63,7 +63,7 @@ class State:
     dm_ready: bool = False  # dm already holds the next step's volumetric term (one-thread kernel)
 
     @classmethod
-    def initial(cls, model) -> "State":
+    def initial(cls, model) -> State:
         p = model.packing
         n, nb = p.n, p.n_bonds
         z = lambda *s: np.zeros(s)  # noqa: E731
@@ -106,7 +106,7 @@ class State:
         return (Motion(self.kin, self.vel, self.s, self.f, self.m_prev, self.dm, self.H_prev, self.E_free, out),
                 BondState(self.bst, self.bf), Plastic(self.ep, self.Mi, self.mt, self.sint_tr, self.szz_pl))
 
-    def copy_into(self, other: "State | None") -> "State":
+    def copy_into(self, other: State | None) -> State:
         """A copy of this state written into ``other``'s arrays when it is a buffer of the same
         shapes (no allocation: the per-call copy of the last good state), else a fresh copy."""
         if other is None or other.kin.shape != self.kin.shape or other.bst.shape != self.bst.shape:
@@ -116,7 +116,7 @@ class State:
         other.t, other.step, other.work, other.dm_ready = self.t, self.step, self.work, self.dm_ready
         return other
 
-    def copy(self) -> "State":
+    def copy(self) -> State:
         kw = {f.name: (getattr(self, f.name).copy() if isinstance(getattr(self, f.name), np.ndarray)
                        else getattr(self, f.name)) for f in fields(self)}
         return State(**kw)
@@ -139,7 +139,7 @@ class State:
             raise
 
     @classmethod
-    def load(cls, path) -> tuple["State", dict]:
+    def load(cls, path) -> tuple[State, dict]:
         with np.load(path) as z:
             kw, meta = {}, {}
             for key in z.files:

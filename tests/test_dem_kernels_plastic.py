@@ -10,8 +10,18 @@ import numpy as np
 import pytest
 
 from dem.simulation import Simulation
-from scene import BoundaryCondition, DemSettings, Disc, LoadingProgramme, Physics, Rectangle, Region, Scene
-from scene import load_scene, material
+from scene import (
+    BoundaryCondition,
+    DemSettings,
+    Disc,
+    LoadingProgramme,
+    Physics,
+    Rectangle,
+    Region,
+    Scene,
+    load_scene,
+    material,
+)
 
 EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "examples"
 RTOL = 1e-9  # round-off: the two kernels sum the volumetric and trial stresses in another order

@@ -61,7 +61,8 @@ def _layer_in_subprocess(env_layer):
             "        a[i] = i\n"
             "f(np.zeros(4))\n"
             "print(dem.jit.THREADING_LAYER, numba.threading_layer())\n")
-    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
+                       check=False)
     assert r.returncode == 0, r.stderr
     return r.stdout.split()
 
