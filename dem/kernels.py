@@ -379,22 +379,17 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
     if serial:
         res = np.zeros(9)  # the sums of ``elements``, bad elements first
         for _c in prange(1):
-            sums = np.zeros(9)
+            nbad = 0
+            unbal = ekin = vsxx = vsyy = vsxy = vszz = umax = tmax = 0.0
             for ie in range(kin.shape[0]):
                 i = np.uint64(ie)  # (unsigned: no wraparound code)
                 sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag)
                 r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J,
                              fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, sc)
-                sums[0] += r[0]
-                sums[1] += r[1]
-                sums[2] += r[2]
-                sums[3] += r[3]
-                sums[4] += r[4]
-                sums[5] += r[5]
-                sums[6] += r[6]
+                nbad, unbal, ekin = nbad + r[0], unbal + r[1], ekin + r[2]
+                vsxx, vsyy, vsxy, vszz = vsxx + r[3], vsyy + r[4], vsxy + r[5], vszz + r[6]
                 if incr:
-                    sums[7] = max(sums[7], abs(kin[i, K_DUX]) + abs(kin[i, K_DUY]))
-                    sums[8] = max(sums[8], abs(kin[i, K_DTH]))
+                    umax, tmax = max(umax, abs(kin[i, K_DUX]) + abs(kin[i, K_DUY])), max(tmax, abs(kin[i, K_DTH]))
                 if stable:
                     # the next step's volumetric term, once per bond at its j end (its i moved
                     # earlier): both ends add w n . (du_j - du_i + dH_next s)
@@ -414,7 +409,9 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
                         own += adj_f[k, AF_W] * proj
                         nxt[o] += adj_f[k, AF_WNB] * proj
                     nxt[i] = own  # (its first write this step: later elements add to it)
-            res[:] = sums
+            res[0] = nbad
+            for k, v in enumerate((unbal, ekin, vsxx, vsyy, vsxy, vszz, umax, tmax)):
+                res[k + 1] = v
         return int(res[0]), res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8]
     bad = 0
     unbal = 0.0
