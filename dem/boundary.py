@@ -1,7 +1,8 @@
 """Scene boundary conditions turned into DEM element data.
 
 * ``fixed``/``displacement``/``velocity`` prescribe components of the elements lying on the part
-  (surface elements within 0.6 d of the part curve);
+  (:func:`dem.packing.part_elements`: surface elements within 0.6 d of the part curve, and on
+  lattices those whose missing neighbour is cut off by the part);
 * ``traction``/``pressure`` become forces on the surface elements whose nearest boundary part is
   this part: each element carries the traction times the boundary length it represents (its
   share of the part's arclength, split half-way to the neighbouring surface elements) times the
@@ -16,6 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from scene import SceneError
+
+from .packing import part_elements
 
 COMP = {"ux": 0, "uy": 1, "vx": 0, "vy": 1}
 # fixmask bits and prescribed kinds
@@ -43,15 +46,6 @@ class BoundaryData:
         self.loads = Loads(self.fext, self.fixmask, self.p_elem, self.p_comp, self.p_val, self.p_kind)
 
 
-def part_elements(shape, x, d, surface, tol=0.6):
-    """Elements on each named part (surface elements within ``tol * d`` of the curve)."""
-    out = {}
-    for name, part in shape.parts.items():
-        dist = part.distance(x)
-        out[name] = np.flatnonzero(surface & (dist <= tol * d))
-    return out
-
-
 def _represented_length(part, xy):
     """Share of the part's arclength represented by each of the points (sums to its length)."""
     s = part.arclength(xy)
@@ -73,7 +67,7 @@ def build_boundary(scene, packing) -> BoundaryData:
     free = ()
     shape = scene.geometry
     surface = packing.surface()
-    parts = part_elements(shape, packing.x, packing.d, surface) if not shape.periodic else {}
+    parts = part_elements(packing, shape) if not shape.periodic else {}
     if not shape.periodic and shape.parts:
         names = list(shape.parts)
         k_near, dist = shape.nearest_part(packing.x)

@@ -161,8 +161,9 @@ class Model:
           0.47-0.57 of their shortest bond / c_s, too wide a spread for one constant.
         * in plane strain as nu -> 1/2 the P-wave mode takes over; at nu = 0.499: hex 1.56-1.58 r/c_p
           (8 across) and 1.61 (32, 0.3 %), square 1.43 and 1.41, random 1.42-1.45 (seeds 0-3,
-          about 100 elements) and 1.30-1.50 (7 packings of 196-967 elements, 0.3 %). For nu = 0.46-0.49, where both modes are close, the step lies below the
-          smaller of the two bounds (square, nu = 0.47, 32 across: 1.33 r/c_p against 1.48 and
+          about 100 elements) and 1.30-1.50 (7 packings of 196-967 elements, 0.3 %). For
+          nu = 0.46-0.49, where both modes are close, the step lies below the smaller of the two
+          bounds (square, nu = 0.47, 32 across: 1.33 r/c_p against 1.48 and
           1.41), hence the 6-norm rather than the minimum.
         * local damping multiplies the restoring force of the alternating top mode by up to
           1 + alpha, so the step shrinks by 1/sqrt(1 + alpha): measured 0.767 of the undamped

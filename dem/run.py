@@ -377,7 +377,7 @@ def _settle(sim, t0, n_next, after_chunk, bar):
     tol = d.equilibrium_tol
     max_time = d.max_settle_time or 5.0 * max(sim.scene.loading.duration, 1000 * sim.dt)
     t_stop = t0 + max_time
-    sim._extend_programme(t_stop)
+    sim.extend_programme(t_stop)
     bar.extend(t_stop)
     info = {"u_start": _umax(sim), "u_mid": None, "u_end": None, "t_held": 0.0}
     samples = [(sim.state.t, info["u_start"])]  # max |u| after every chunk of the window

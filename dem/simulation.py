@@ -15,6 +15,7 @@ import numba
 import numpy as np
 
 from scene import SceneError
+from scene.mechanics import von_mises
 
 from . import kernels
 from .boundary import build_boundary
@@ -271,7 +272,6 @@ class Simulation:
             self.prog_f = np.append(self.prog_f, self.prog_f[-1])
             self.prog_E = np.vstack([self.prog_E, self.prog_E[-1:]])
 
-    _extend_programme = extend_programme  # (the old name, called by dem/run.py)
 
     def set_macro_strain_path(self, times, strains):
         """Drive a periodic cell along an arbitrary macroscopic strain path: ``strains[k]`` =
@@ -316,9 +316,8 @@ class Simulation:
 
     def intensity(self):
         """Stress intensity (von Mises equivalent stress), the corrected form of (7)."""
-        s = self.state.s
-        sxx, syy, sxy, szz = s.T
-        return np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy ** 2)
+        sxx, syy, sxy, szz = self.state.s.T
+        return von_mises(sxx, syy, sxy, szz)
 
     def reaction(self, part):
         """Support force on a part (N): minus the net force of its elements, summed over the

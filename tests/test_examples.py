@@ -23,7 +23,7 @@ from scene.support import unsupported
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 NAMES = sorted(p.stem for p in EXAMPLES.glob("*.toml"))
 # dem/boundary.py (not this branch's file) must select part elements with dem.packing.part_elements
-DEM_PENDING = {"uniaxial": "needs dem/boundary.py to call dem.packing.part_elements"}
+DEM_PENDING = {}  # example -> reason, for an example the DEM cannot run yet (strict xfail)
 
 
 def test_every_example_has_a_check():
