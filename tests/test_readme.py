@@ -205,7 +205,7 @@ def test_parser_reads_defaults_of_commented_tables_and_kinds():
 # --------------------------------------------------------------------------- tests: length, links
 TOP_COMMANDS = [
     'python3 -m venv .venv && . .venv/bin/activate && pip install . && demfem verify --quick',
-    'pip install ".[test]" && python -m pytest',
+    'pip install -e ".[test]" && python -m pytest',
 ]
 
 
