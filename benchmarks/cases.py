@@ -1,19 +1,22 @@
-"""Registry of verification cases (issue 4, item 2).
+"""The elastic verification cases (issue 4, item 2): ``isotropy``, ``poisson-range``, ``lame``,
+``kirsch``, ``inclusion``; registered into :data:`benchmarks.registry.CASES` at the bottom of this
+module, which then imports :mod:`benchmarks.cases_plastic` (the plastic cases register there), so
+``benchmarks.cases.CASES`` holds every case.
 
-Each :class:`Case` couples a scene (built here, quasi-static DEM settings), a reference (closed
-form and/or the FEM), tolerances and a runner. ``case.run(quick=True)`` returns::
+Each :class:`~benchmarks.registry.Case` couples a scene (built here, quasi-static DEM settings), a
+reference (closed form and/or the FEM), tolerances and a runner. ``case.run(size="quick")`` returns::
 
     dict(name, metrics, tolerances, checks, passed, params, wall_s, arrays)
 
 ``metrics`` are plain floats; ``tolerances`` map a metric name to ``[op, value]`` with op
-``"<="`` or ``">="`` (or ``"=="``); ``checks`` holds per-metric pass flags; ``arrays`` (not part
-of the JSON summary) are the sampled fields that :mod:`benchmarks.report` plots and
-:mod:`benchmarks.verify` writes as VTU. ``tolerance_scale`` (argument or the environment
-variable ``DEMFEM_TOL_SCALE``) multiplies every ``<=`` tolerance (0 breaks them on purpose).
-``size`` = ``"tiny"`` (test-suite smoke runs), ``"quick"`` or ``"full"``.
+``"<="``, ``">="`` or ``"in"`` (a two-sided band ``[lo, hi]``), see :mod:`benchmarks.registry`;
+``checks`` holds per-metric pass flags; ``arrays`` (not part of the JSON summary) are the sampled
+fields that :mod:`benchmarks.report` plots and :mod:`benchmarks.verify` writes as VTU.
+``tolerance_scale`` (argument or the environment variable ``DEMFEM_TOL_SCALE``) scales every
+tolerance (0 breaks them on purpose). ``size`` = ``"tiny"`` (test-suite smoke runs, with the
+tolerances each case declares for it), ``"quick"`` or ``"full"``.
 
-Cases: ``isotropy``, ``poisson-range``, ``lame``, ``kirsch``, ``inclusion``. Run one on its own
-with ``python -m benchmarks.cases NAME [--full|--tiny]``.
+Run one case on its own with ``python -m benchmarks.cases NAME [--full|--tiny]``.
 
 DEM boundary-value runs are quasi-static: a ramp over ``TRANSITS`` P-wave transits of the
 body's largest dimension (c_p = sqrt((K + 4G/3)/rho), plane-stress modulus in plane stress),
@@ -23,110 +26,14 @@ exclude ``K_LAYERS`` layers of surface elements (counted through the bond graph)
 from __future__ import annotations
 
 import math
-import os
-import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from coupling import analytic, compare, fem_to_dem, intensity, polar, surface_layers
 
-TRANSITS = 10.0  # on the measured Pareto front (docs/tradeoff): 40 transits cost 3x for the same error
-EQ_TOL = 1e-6
-K_LAYERS = 2
-SIZES = ("tiny", "quick", "full")
-
-
-# ----------------------------------------------------------------------------- helpers
-def _size(quick, size):
-    if size is None:
-        size = "quick" if quick else "full"
-    if size not in SIZES:
-        raise ValueError(f"size must be one of {SIZES}, got {size!r}")
-    return size
-
-
-def quasi_static(scene, transits=TRANSITS, tol=EQ_TOL, **dem):
-    """The scene with a ramp over ``transits`` P-wave transits, local damping 0.7 and settle."""
-    from scene import LoadingProgramme
-
-    x0, y0, x1, y1 = scene.geometry.bbox
-    L = max(x1 - x0, y1 - y0)
-    plane = scene.physics.plane
-    c_p = max(math.sqrt(m.p_wave_modulus(plane) / m.rho) for m in scene.materials)
-    T = transits * L / c_p
-    settings = dict(damping="local", damping_coefficient=0.7, settle=True, equilibrium_tol=tol,
-                    max_settle_time=20 * T)
-    settings.update(dem)
-    return scene.with_(loading=LoadingProgramme((0.0, T), (0.0, 1.0)), dem=settings)
-
-
-def run_dem(scene):
-    from dem.simulation import Simulation
-
-    t0, c0 = time.perf_counter(), time.process_time()
-    sim = Simulation(scene)
-    sim.run()
-    sim.cpu_s = time.process_time() - c0       # CPU time: robust to other loads on shared cores
-    return sim, time.perf_counter() - t0
-
-
-def run_fem(scene):
-    import fem
-
-    t0 = time.perf_counter()
-    res = fem.solve(scene)
-    return res, time.perf_counter() - t0
-
-
-def _fem_arrays(res, prefix="fem"):
-    """Straight-mesh vertices/triangles and the FEM stress there (for VTU and tripcolor)."""
-    m1 = res.problem.fmesh.mesh1
-    s = res.stress_at(m1.p.T)
-    bad = ~np.isfinite(s).all(axis=1)
-    if bad.any():
-        from scipy.spatial import cKDTree
-
-        _, nn = cKDTree(res.nodes).query(m1.p.T[bad])
-        s[bad] = res.stress[nn]
-    return {f"{prefix}_p": m1.p.T.copy(), f"{prefix}_t": m1.t.T.copy(), f"{prefix}_stress": s}
-
-
-def _flat(prefix, d):
-    return {f"{prefix}.{k}": float(v) for k, v in d.items() if isinstance(v, (int, float, np.floating, np.integer))}
-
-
-def _check(value, op, tol):
-    if value is None or not np.isfinite(value):
-        return False
-    return {"<=": value <= tol, ">=": value >= tol, "==": value == tol}[op]
-
-
-@dataclass
-class Case:
-    name: str
-    description: str
-    runner: object                   # runner(size) -> dict(metrics, params, arrays)
-    tolerances: dict                 # metric -> (op, value)
-    expected_s: dict = field(default_factory=dict)   # size -> expected wall time here, s
-
-    def run(self, quick: bool = True, *, size: str | None = None, tolerance_scale: float | None = None) -> dict:
-        size = _size(quick, size)
-        if tolerance_scale is None:
-            tolerance_scale = float(os.environ.get("DEMFEM_TOL_SCALE", "1"))
-        t0 = time.perf_counter()
-        out = self.runner(size)
-        wall = time.perf_counter() - t0
-        metrics = {k: float(v) for k, v in out["metrics"].items()}
-        tols, checks = {}, {}
-        for k, (op, v) in self.tolerances.items():
-            v = float(v) * tolerance_scale if op == "<=" else float(v)
-            tols[k] = [op, v]
-            checks[k] = bool(_check(metrics.get(k), op, v))
-        return dict(name=self.name, description=self.description, size=size, metrics=metrics,
-                    tolerances=tols, checks=checks, passed=bool(all(checks.values())),
-                    params=out.get("params", {}), notes=out.get("notes", []), wall_s=wall,
-                    arrays=out.get("arrays", {}))
+from .registry import (CASES, EQ_TOL, K_LAYERS, SCENES, SIZES, TRANSITS, Case, _check, _fem_arrays,  # noqa: F401
+                       _flat, _size, get, inclusion_scene, load_values, phase, quasi_static, region_radius,
+                       register, run_dem, run_fem)
 
 
 # ----------------------------------------------------------------------------- isotropy
@@ -171,26 +78,87 @@ def _isotropy(size):
 
 
 REG, RND = 1e-4, None
-ISOTROPY_TOL = {f"{k}.{m}": ("<=", 1e-4) for k in ("hex", "square") for m in ("E_err", "nu_err", "E_spread", "nu_spread")}
+ISOTROPY_TINY_TOL = {}     # tiny meets the quick/full tolerances (random: 0.0074, 0.0058, 0.0005)
+ISOTROPY_TOL = {f"{k}.{m}": ("<=", 1e-4) for k in ("hex", "square")
+                for m in ("E_err", "nu_err", "E_spread", "nu_spread")}
 ISOTROPY_TOL.update({"random.E_err": ("<=", 0.015), "random.nu_err": ("<=", 0.01), "random.E_spread": ("<=", 0.01)})
 
 
 # ----------------------------------------------------------------------------- poisson-range
-def _lagged_diverges(nu, plane, n_cells, steps):
+LAGGED_THEORY = {"strain": -0.5, "stress": -1.0 / 3.0}   # model notes section 4: |g| = |2 nu| / |2 nu / (1 + nu)| = 1
+BISECT_TOL = 1e-3
+
+
+def lagged_growth(nu, plane, n_cells=4, steps=200):
+    """Per-step amplification |g| of the lagged mean-stress scheme, measured on a periodic hex cell.
+
+    A homogeneous strain ramp keeps every element in the same state, so the only transient is the
+    lagged mean-stress recursion dm_n = f + g dm_(n-1) (notes section 4: g = 2 nu in plane strain,
+    2 nu / (1 + nu) in plane stress). Its second difference of the macro stress decays or grows as
+    g^n: ``|g| = (e1 / e0)^(1 / (steps + 3))`` from that second difference at the start (e0) and
+    ``steps + 3`` steps later (e1). A blow-up reads as ``inf``; a transient at round-off level
+    (|g| ~ 0) as 0. Measured (n_cells 4, 200 steps): |g| = 1.002000 at nu = -0.501 plane strain,
+    0.998000 at -0.499 (theory 1.002, 0.998)."""
     from dem.homogeneous import periodic_scene
     from dem.packing import periodic_lattice
     from dem.simulation import Simulation, SimulationError
     from scene import material
 
     m = material(rho=2000.0, E=70e9, nu=nu)
-    sc = periodic_scene(m, plane, (1e-6, 0, 0), mean_stress="lagged", n_cells=n_cells)
+    eps = 1e-6
+    sc = periodic_scene(m, plane, (eps, 0, 0), mean_stress="lagged", n_cells=n_cells)
     sim = Simulation(sc, periodic_lattice("hex", sc.geometry.width, sc.geometry.height, sc.dem.spacing))
+
+    def second_difference():
+        s = []
+        for _ in range(3):
+            sim.advance(1)
+            s.append(sim.macro_stress())
+        s = np.array(s)
+        return float(np.abs(s[2] - 2 * s[1] + s[0]).max())
+
     try:
+        e0 = second_difference()
         sim.advance(steps)
+        e1 = second_difference()
     except SimulationError:
-        return True
-    s = sim.macro_stress()
-    return not (np.all(np.isfinite(s)) and np.abs(s).max() < 10 * 3 * m.E * 1e-6)
+        return math.inf
+    if not np.isfinite(e1):
+        return math.inf
+    if e0 <= 1e-12 * m.E * eps:          # no lagged transient excited (nu = 0: g = 0)
+        return 0.0
+    return float((e1 / e0) ** (1.0 / (steps + 3)))
+
+
+def lagged_boundary(plane, lo=-0.99, hi=-0.1, tol=BISECT_TOL, **kw):
+    """The lowest stable nu of the lagged scheme, by bisection on |g| > 1 (diverges) between ``lo``
+    (must diverge) and ``hi`` (must be stable) until the bracket is narrower than ``tol``; returns
+    (the bracket's midpoint, the bracket, the number of evaluations)."""
+    n = 2
+    if not lagged_growth(lo, plane, **kw) > 1.0 or not lagged_growth(hi, plane, **kw) < 1.0:
+        raise RuntimeError(f"lagged scheme, plane {plane}: [{lo}, {hi}] does not bracket the stability boundary")
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        n += 1
+        if lagged_growth(mid, plane, **kw) > 1.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi), (lo, hi), n
+
+
+def boundary_metrics(found: dict, theory: dict = LAGGED_THEORY) -> dict:
+    """``<plane>.lagged_boundary`` (found) and ``<plane>.lagged_boundary_err`` = |found - theory|."""
+    out = {}
+    for plane, nu in found.items():
+        out[f"{plane}.lagged_boundary"] = float(nu)
+        out[f"{plane}.lagged_boundary_err"] = float(abs(nu - theory[plane]))
+    return out
+
+
+def _lagged_diverges(nu, plane, n_cells=4, steps=200):
+    """The grid's divergence flag: |g| > 1 (see :func:`lagged_growth`)."""
+    return lagged_growth(nu, plane, n_cells, steps) > 1.0
 
 
 def _poisson(size):
@@ -202,11 +170,10 @@ def _poisson(size):
            "full": [-0.99, -0.95, -0.9, -0.8, -0.7, -0.6, -0.55, -0.51, -0.49, -0.45, -0.4, -0.34, -0.32,
                     -0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.49, 0.499]}[size]
     n_cells = {"tiny": 6, "quick": 6, "full": 8}[size]
-    steps = {"tiny": 2000, "quick": 3000, "full": 5000}[size]
     metrics, arrays = {}, {"nu": np.array(nus)}
     mismatches = 0
     for plane in ("strain", "stress"):
-        bound = -0.5 if plane == "strain" else -1.0 / 3.0
+        bound = LAGGED_THEORY[plane]
         nu_app, E_app, div, nu_pw = [], [], [], []
         for nu in nus:
             m = material(rho=2000.0, E=70e9, nu=nu)
@@ -215,7 +182,7 @@ def _poisson(size):
             # the classical pair-wise baseline on the same lattice (ks/kn fitted to nu where it can be)
             nu_pw.append(apparent_constants(m, "hex", plane, n_dirs=4, n_cells=n_cells, model="pair-wise")["nu_mean"])
             E_app.append(r["E_mean"] / m.E)
-            d = _lagged_diverges(nu, plane, 6, steps)
+            d = _lagged_diverges(nu, plane)
             div.append(d)
             if nu < 0:   # the claimed (lower) boundary; high-nu divergences are reported separately
                 mismatches += int(d != (nu <= bound))
@@ -233,22 +200,32 @@ def _poisson(size):
         arrays[f"{plane}_nu_pairwise"] = np.array(nu_pw)
         metrics[f"{plane}.pairwise_nu_max"] = float(np.max(nu_pw))
     metrics["lagged_boundary_mismatches"] = float(mismatches)
+    found, evals = {}, 0
+    for plane in ("strain", "stress"):
+        phase(f"bisecting the lagged scheme's stability boundary, plane {plane}")
+        found[plane], bracket, n = lagged_boundary(plane)
+        evals += n
+        arrays[f"{plane}_lagged_bracket"] = np.array(bracket)
+    metrics.update(boundary_metrics(found))
+    metrics["lagged_bisection_evaluations"] = float(evals)
     return dict(metrics=metrics, arrays=arrays,
-                params=dict(nus=nus, packing="hex", n_cells=n_cells, lagged_steps=steps, E=70e9,
-                            expected_lagged_boundary={"strain": -0.5, "stress": -1 / 3}),
+                params=dict(nus=nus, packing="hex", n_cells=n_cells, lagged_steps=200, lagged_n_cells=4, E=70e9,
+                            bisection_tol=BISECT_TOL, expected_lagged_boundary=LAGGED_THEORY),
                 notes=["pair-wise baseline (volume term off, hex): ks/kn fitted to the in-plane nu; it cannot exceed "
                        "nu_2D = 1/3 (plane stress nu 1/3, plane strain nu 1/4): pairwise_nu_max",
-                       "apparent constants from the stable mean-stress scheme; the lagged (paper's) scheme is "
-                       "run for a fixed number of steps and flagged diverged on blow-up or runaway stress",
-                       "lagged_boundary_mismatches counts nu < 0 where divergence disagrees with nu <= -1/2 "
-                       "(strain) / -1/3 (stress); measured besides: the lagged scheme also diverges in plane "
-                       "strain near incompressibility (nu >= 0.496 at dt_safety 0.5), see "
-                       "*.lagged_lowest_diverged_positive_nu"])
+                       "apparent constants from the stable mean-stress scheme; the lagged (paper's) scheme's "
+                       "per-step amplification |g| of its mean-stress transient is measured on a periodic hex "
+                       "cell (4 x 4, 200 steps); it diverges where |g| > 1",
+                       "lagged_boundary: the lowest stable nu found by bisection on |g| > 1 over [-0.99, -0.1] "
+                       "to a bracket of 1e-3 in nu; lagged_boundary_err: its distance from the theory "
+                       "(-1/2 plane strain, -1/3 plane stress); lagged_boundary_mismatches (informative) counts "
+                       "the grid's nu < 0 where the |g| > 1 flag disagrees with the theory"])
 
 
+POISSON_TINY_TOL = {}      # tiny meets them too (boundary errors 2.4e-4 strain, 3.1e-5 stress)
 POISSON_TOL = {"strain.nu_rel_err_max": ("<=", 0.005), "stress.nu_rel_err_max": ("<=", 0.005),
                "strain.E_rel_err_max": ("<=", 0.005), "stress.E_rel_err_max": ("<=", 0.005),
-               "lagged_boundary_mismatches": ("==", 0.0)}
+               "strain.lagged_boundary_err": ("<=", BISECT_TOL), "stress.lagged_boundary_err": ("<=", BISECT_TOL)}
 
 
 # ----------------------------------------------------------------------------- lame
@@ -336,6 +313,8 @@ def _lame(size, **over):
                             dt_safety=sc.dem.dt_safety, k_layers=K_LAYERS, a=a, b=b, p=p, nu=nu))
 
 
+# tiny (a/d = 10, h = 0.1): measured 0.0644 (DEM vs exact and vs FEM); the DEM error is first order in d
+LAME_TINY_TOL = {"dem_vs_exact.interior.tensor.l2": ("<=", 0.08), "dem_vs_fem.interior.tensor.l2": ("<=", 0.08)}
 LAME_TOL = {"dem_vs_exact.interior.tensor.l2": ("<=", 0.03), "dem_vs_fem.interior.tensor.l2": ("<=", 0.03),
             "fem_vs_exact.interior.tensor.l2": ("<=", 0.005), "load_resultant_err": ("<=", 0.01)}
 
@@ -394,7 +373,8 @@ def _kirsch(size, **over):
                    scf_heywood=analytic.heywood_scf(R, 2 * (g.bbox[3] - g.bbox[1])))
     metrics["scf_err"] = abs(scf_dem / scf_fem - 1)
     metrics["scf_fit_bias"] = abs(scf_fem_fit / scf_fem - 1)
-    metrics["hole_hoop_l2"] = float(np.sqrt(np.sum(w[near] * (stt - ftt)[near] ** 2) / np.sum(w[near] * ftt[near] ** 2)))
+    metrics["hole_hoop_l2"] = float(np.sqrt(np.sum(w[near] * (stt - ftt)[near] ** 2)
+                                            / np.sum(w[near] * ftt[near] ** 2)))
     metrics["hole_hoop_max"] = float(np.max(np.abs(stt - ftt)[near]) / np.max(np.abs(ftt[near])))
     interior = layer >= K_LAYERS
     metrics.update(_flat("dem_vs_fem", compare(s, f, w, interior)))
@@ -425,31 +405,19 @@ def _kirsch(size, **over):
                        "hole_hoop_*: DEM vs FEM hoop stress over layers 1-3 around the hole"])
 
 
+# tiny (R/d = 6, h = 0.1): measured hole_hoop_l2 0.0489, scf_fit_bias 0.0180, scf_err 0.0028
+KIRSCH_TINY_TOL = {"hole_hoop_l2": ("<=", 0.06), "scf_fit_bias": ("<=", 0.025)}
 KIRSCH_TOL = {"scf_err": ("<=", 0.05), "hole_hoop_l2": ("<=", 0.05), "scf_fit_bias": ("<=", 0.02)}
 
 
 # ----------------------------------------------------------------------------- inclusion
-def inclusion_scene(size, contrast="stiff"):
-    """``scenes/inclusion_<contrast>.toml`` (quarter plate 5 R x 5 R, R = 0.2 m, inclusion a 48-segment
-    quarter polygon) at a size."""
-    from pathlib import Path
-
-    from scene import load_scene
-
-    base = load_scene(Path(__file__).resolve().parent / "scenes" / f"inclusion_{contrast}.toml")
-    R = 0.2
-    d = R / {"tiny": 5, "quick": 10, "full": 20}[size]
-    h = {"tiny": 0.1, "quick": 0.05, "full": 0.025}[size]
-    return quasi_static(base.with_(fem=dict(mesh_size=h, order=2)), spacing=d)
-
-
 def _inclusion(size):
     metrics, arrays, params = {}, {}, {}
     for contrast in ("stiff", "soft"):
         sc = inclusion_scene(size, contrast)
-        R = 0.2
-        m, i = sc.materials
-        S = 100e6
+        R = region_radius(sc)                      # the inclusion's radius and the remote traction: read
+        m, i = sc.materials                        # from the scene (0.2 m and 100 MPa as shipped)
+        S = float(load_values(sc, "traction")["tx"])
         sim, t_dem = run_dem(sc)
         res, t_fem = run_fem(sc)
         x, s, w = sim.packing.x, sim.stress(), sim.packing.area
@@ -483,7 +451,7 @@ def _inclusion(size):
         arrays.update({f"{contrast}_dem_x": x, f"{contrast}_dem_stress": s, f"{contrast}_dem_fem": f,
                        f"{contrast}_inside": inside, f"{contrast}_exact_in": ex})
         arrays.update(_fem_arrays(res, f"{contrast}_fem"))
-        params[contrast] = dict(E_matrix=m.E, nu_matrix=m.nu, E_inclusion=i.E, nu_inclusion=i.nu, R=R,
+        params[contrast] = dict(E_matrix=m.E, nu_matrix=m.nu, E_inclusion=i.E, nu_inclusion=i.nu, R=R, S=S,
                                 plate_half_width=sc.geometry.bbox[2], spacing=d, mesh_size=sc.fem.mesh_size,
                                 ramp_s=sc.loading.duration, dt=sim.dt)
     return dict(metrics=metrics, arrays=arrays, params=params,
@@ -493,30 +461,26 @@ def _inclusion(size):
                        "fem_vs_exact measures the finite-size effect"])
 
 
+INCLUSION_TINY_TOL = {}    # tiny (R/d = 5): inside_err_fem 0.037 stiff, 0.034 soft
 INCLUSION_TOL = {"stiff.inside_err_fem": ("<=", 0.05), "soft.inside_err_fem": ("<=", 0.05)}
 
 
 # ----------------------------------------------------------------------------- registry
-CASES = {
-    "isotropy": Case("isotropy", "apparent E(theta), nu(theta) on periodic hex/square/random cells; "
-                     "many-body vs pair-wise baseline", _isotropy, ISOTROPY_TOL,
-                     dict(tiny=3, quick=10, full=40)),
-    "poisson-range": Case("poisson-range", "apparent vs input nu over [-0.99, 0.499], plane strain and stress; "
-                          "lagged mean-stress scheme divergence boundary", _poisson, POISSON_TOL,
-                          dict(tiny=3, quick=6, full=25)),
-    "lame": Case("lame", "thick cylinder under internal pressure (quarter annulus): DEM vs FEM vs Lame",
-                 _lame, LAME_TOL, dict(tiny=2, quick=8, full=120)),
-    "kirsch": Case("kirsch", "plate with a circular hole in tension (quarter): SCF and hoop stress at the hole",
-                   _kirsch, KIRSCH_TOL, dict(tiny=2, quick=8, full=170)),
-    "inclusion": Case("inclusion", "circular inclusion stiffer / softer than the matrix: inside stress vs FEM and "
-                      "the Muskhelishvili closed form", _inclusion, INCLUSION_TOL, dict(tiny=3, quick=20, full=220)),
-}
+register(Case("isotropy", "apparent E(theta), nu(theta) on periodic hex/square/random cells; "
+              "many-body vs pair-wise baseline", _isotropy, ISOTROPY_TOL, dict(tiny=3, quick=10, full=40),
+              ISOTROPY_TINY_TOL))
+register(Case("poisson-range", "apparent vs input nu over [-0.99, 0.499], plane strain and stress; "
+              "lagged mean-stress scheme's stability boundary (bisection)", _poisson, POISSON_TOL,
+              dict(tiny=3, quick=6, full=25), POISSON_TINY_TOL))
+register(Case("lame", "thick cylinder under internal pressure (quarter annulus): DEM vs FEM vs Lame",
+              _lame, LAME_TOL, dict(tiny=2, quick=8, full=120), LAME_TINY_TOL))
+register(Case("kirsch", "plate with a circular hole in tension (quarter): SCF and hoop stress at the hole",
+              _kirsch, KIRSCH_TOL, dict(tiny=2, quick=8, full=170), KIRSCH_TINY_TOL))
+register(Case("inclusion", "circular inclusion stiffer / softer than the matrix: inside stress vs FEM and "
+              "the Muskhelishvili closed form", _inclusion, INCLUSION_TOL, dict(tiny=3, quick=20, full=220),
+              INCLUSION_TINY_TOL))
 
-
-def get(name) -> Case:
-    if name not in CASES:
-        raise KeyError(f"unknown case {name!r}; available: {sorted(CASES)}")
-    return CASES[name]
+from . import cases_plastic  # noqa: E402, F401  (registers the plastic cases after the elastic ones)
 
 
 if __name__ == "__main__":   # python -m benchmarks.cases NAME [--full|--tiny]
@@ -530,7 +494,3 @@ if __name__ == "__main__":   # python -m benchmarks.cases NAME [--full|--tiny]
         out.pop("arrays")
         print(json.dumps(out, indent=1, default=str))
 
-
-from .cases_plastic import register as _register_plastic  # noqa: E402  (needs Case and CASES above)
-
-_register_plastic(CASES, Case)

@@ -4,7 +4,9 @@
 
     demfem run SCENE.toml --solver dem|fem --out DIR [--resume CKPT] [--no-progress]
                [--set KEY=VALUE ...]
-    demfem verify [--quick] [--case NAME ...] [--out DIR] [--baseline FILE]
+    demfem verify [--quick] [--case NAME ...] [--out DIR] [--baseline FILE] [--baseline-tol REL]
+                  [--tolerance-scale X] [--size tiny|quick|full] [--list] [--no-vtk]
+    demfem bench dem|fem [OPTIONS of benchmarks/dem_speed.py or benchmarks/fem_speed.py]
     demfem report DIR
     demfem check SCENE.toml [--set KEY=VALUE ...]
 
@@ -256,16 +258,27 @@ def _delegate(modname, argv) -> int:
 
 
 def cmd_verify(a) -> int:
-    argv = []
-    if a.quick:
-        argv.append("--quick")
-    for c in a.case or ():
-        argv += ["--case", c]
-    if a.out:
-        argv += ["--out", a.out]
-    if a.baseline:
-        argv += ["--baseline", a.baseline]
-    return _delegate("benchmarks.verify", argv)
+    """``demfem verify``: its options come from :func:`benchmarks.verify.add_arguments`, so this
+    command and ``python -m benchmarks.verify`` take the same ones; the namespace goes through."""
+    from . import verify
+
+    rc = verify.main(a)
+    return int(rc) if isinstance(rc, int) else EXIT_OK
+
+
+BENCHES = {"dem": "benchmarks.dem_speed", "fem": "benchmarks.fem_speed"}
+
+
+def cmd_bench(a) -> int:
+    """``demfem bench dem|fem ARGS``: the speed benchmarks, their options passed through."""
+    argv0 = sys.argv[0] if sys.argv else ""
+    sys.argv[:1] = [f"demfem bench {a.which}"]        # the benchmark's own usage line names this command
+    try:
+        return _delegate(BENCHES[a.which], list(a.args))
+    except SystemExit as e:  # the benchmark's own argparse: --help (0) or a usage error (2)
+        return int(e.code) if isinstance(e.code, int) else EXIT_USAGE
+    finally:
+        sys.argv[:1] = [argv0]
 
 
 def cmd_report(a) -> int:
@@ -293,12 +306,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a scene field, e.g. dem.spacing=0.01 (repeatable)")
     r.set_defaults(func=cmd_run)
 
-    v = sub.add_parser("verify", help="run the verification cases (benchmarks.verify)")
-    v.add_argument("--quick", action="store_true")
-    v.add_argument("--case", action="append", metavar="NAME")
-    v.add_argument("--out", metavar="DIR")
-    v.add_argument("--baseline", metavar="FILE")
+    from .verify import add_arguments as verify_arguments
+
+    v = sub.add_parser("verify", help="run the verification cases", description="run the DEM/FEM verification cases")
+    verify_arguments(v)
     v.set_defaults(func=cmd_verify)
+
+    bn = sub.add_parser("bench", help="run the speed benchmarks (dem: benchmarks/dem_speed.py, fem: fem_speed.py)",
+                        description="run a speed benchmark; the options after dem|fem go to it "
+                                    "(demfem bench dem --help lists them)")
+    bn.add_argument("which", choices=sorted(BENCHES), help="dem or fem")
+    bn.add_argument("args", nargs=argparse.REMAINDER, help="options of the benchmark, e.g. --sizes 1e4")
+    bn.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("report", help="build a report from a verification output folder")
     p.add_argument("dir", metavar="DIR")

@@ -15,6 +15,7 @@ import io
 import json
 import math
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -141,7 +142,8 @@ def fig_inclusion(a, c):
         ax.plot(x[band, 0][o], f[band, 0][o] / 1e6, "-", label="FEM at the same points")
         ax.axhline(a[f"{con}_exact_in"][0] / 1e6, color="k", ls="--", lw=0.8, label="closed form inside")
         ax.set_title(f"{con} inclusion"), ax.set_xlabel("x (m)"), ax.set_ylabel("MPa"), ax.legend(fontsize=7)
-    out.append(("inclusion_profiles.png", _png(fig), "Inclusion: sigma_xx along the first full lattice row above the symmetry edge y = 0"))
+    out.append(("inclusion_profiles.png", _png(fig),
+                "Inclusion: sigma_xx along the first full lattice row above the symmetry edge y = 0"))
     return out
 
 
@@ -160,7 +162,8 @@ def fig_plastic_hole(a, c):
         axs[1].scatter(x[m, 0], x[m, 1], s=6, c=col, label=lab)
     axs[1].set_aspect("equal"), axs[1].set_xlim(0, 0.3), axs[1].set_ylim(0, 0.3), axs[1].legend(fontsize=7)
     axs[1].set_title("plastic zone (ep > 1e-5) at the DEM centres")
-    return [("plastic_hole.png", _png(fig), "Plate with a hole past yield: load-displacement and plastic zone, DEM vs FEM")]
+    return [("plastic_hole.png", _png(fig),
+             "Plate with a hole past yield: load-displacement and plastic zone, DEM vs FEM")]
 
 
 def fig_plastic_inclusion(a, c):
@@ -202,7 +205,8 @@ def fig_plastic_inclusion(a, c):
              "load-displacement, plastic zones and ep, DEM vs FEM (the inclusion outline in black)")]
 
 
-FIGS = {"plastic-hole": fig_plastic_hole, "plastic-inclusion": fig_plastic_inclusion, "isotropy": fig_isotropy, "poisson-range": fig_poisson, "lame": fig_lame, "kirsch": fig_kirsch,
+FIGS = {"plastic-hole": fig_plastic_hole, "plastic-inclusion": fig_plastic_inclusion, "isotropy": fig_isotropy,
+        "poisson-range": fig_poisson, "lame": fig_lame, "kirsch": fig_kirsch,
         "inclusion": fig_inclusion}
 
 
@@ -212,7 +216,8 @@ def field_maps(name, a):
     for key in [k for k in a if k.endswith("dem_x")]:
         pre = key[: -len("dem_x")]
         if pre + "fem_p" in a:
-            pairs.append((pre, a[key], a[pre + "dem_stress"], a[pre + "fem_p"], a[pre + "fem_t"], a[pre + "fem_stress"]))
+            pairs.append((pre, a[key], a[pre + "dem_stress"], a[pre + "fem_p"], a[pre + "fem_t"],
+                          a[pre + "fem_stress"]))
     if not pairs:
         return [], None
     if not os.environ.get("DEMFEM_NO_PYVISTA"):
@@ -292,10 +297,41 @@ def _fmt(v):
     return str(v)
 
 
+class SummaryError(ValueError):
+    """A ``summary.json`` that cannot be read or is not a verify summary (one line, names the file)."""
+
+
+def load_summary(path) -> dict:
+    """The verify summary at ``path``, checked for what :func:`render` reads; SummaryError otherwise."""
+    path = Path(path)
+    try:
+        s = json.loads(path.read_text())
+    except OSError as e:
+        raise SummaryError(f"cannot read {path}: {e.strerror or e}") from None
+    except ValueError as e:
+        raise SummaryError(f"{path} is not valid JSON ({e}); re-run demfem verify --out {path.parent}") from None
+    if not isinstance(s, dict) or not isinstance(s.get("cases"), list):
+        raise SummaryError(f"{path} is not a demfem verify summary (no 'cases' list)")
+    for k, c in enumerate(s["cases"]):
+        ok = (isinstance(c, dict) and isinstance(c.get("name"), str) and isinstance(c.get("metrics", {}), dict)
+              and isinstance(c.get("checks", {}), dict) and isinstance(c.get("tolerances", {}), dict)
+              and all(isinstance(t, (list, tuple)) and len(t) == 2 for t in c.get("tolerances", {}).values()))
+        if not ok:
+            raise SummaryError(f"{path}: cases[{k}] is malformed (needs 'name' and dicts 'metrics', 'checks', "
+                               "'tolerances' of [op, value])")
+    return s
+
+
+def _tol(op, tol):
+    if op == "in" and isinstance(tol, (list, tuple)):
+        return f"in [{_fmt(tol[0])}, {_fmt(tol[1])}]"
+    return f"{op} {_fmt(tol)}"
+
+
 def render(out_dir) -> dict:
     """(Re-)write report.md and report.html of a verify output folder; returns the paths."""
     out = Path(out_dir)
-    summary = json.loads((out / "summary.json").read_text())
+    summary = load_summary(out / "summary.json")
     figdir = out / "figures"
     figdir.mkdir(exist_ok=True)
     md = ["# demfem verification report", "",
@@ -311,7 +347,8 @@ def render(out_dir) -> dict:
     base = summary.get("baseline")
     if base:
         md += ["", f"## Baseline comparison ({base['file']}, relative tolerance {base['rel_tol']})", ""]
-        md += [f"- {g['case']}: {g['metric']} {_fmt(g['baseline'])} -> {_fmt(g['value'])}" for g in base["regressions"]] \
+        md += [f"- {g['case']}: {g['metric']} {_fmt(g['baseline'])} -> {_fmt(g['value'])}"
+               for g in base["regressions"]] \
             or ["No toleranced metric got worse."]
     figures = []
     map_notes = set()
@@ -321,7 +358,8 @@ def render(out_dir) -> dict:
             md += [f"**Error:** `{c['error']}`", ""]
         md += ["| metric | value | tolerance | pass |", "|---|---|---|---|"]
         for k, (op, tol) in c.get("tolerances", {}).items():
-            md.append(f"| {k} | {_fmt(c['metrics'].get(k))} | {op} {_fmt(tol)} | {'yes' if c['checks'].get(k) else 'NO'} |")
+            ok = "yes" if c["checks"].get(k) else "NO"
+            md.append(f"| {k} | {_fmt(c['metrics'].get(k))} | {_tol(op, tol)} | {ok} |")
         others = [k for k in c.get("metrics", {}) if k not in c.get("tolerances", {})]
         if others:
             md += ["", "<details><summary>all metrics</summary>", "", "| metric | value |", "|---|---|"]
@@ -356,6 +394,25 @@ def render(out_dir) -> dict:
     return dict(md=out / "report.md", html=out / "report.html")
 
 
+_CODE = re.compile(r"`([^`]+)`")
+_STRONG = re.compile(r"\*\*(.+?)\*\*")
+_EM = re.compile(r"(?<![\w*])\*(?!\s)([^*]+?)(?<!\s)\*(?![\w*])")
+
+
+def inline(text: str) -> str:
+    """Markdown inline markup to HTML: `code`, **strong**, *emphasis*; everything else escaped."""
+    parts = _CODE.split(text)
+    out = []
+    for k, p in enumerate(parts):
+        if k % 2:
+            out.append(f"<code>{html.escape(p)}</code>")
+        else:
+            t = html.escape(p, quote=False)
+            t = _STRONG.sub(r"<strong>\1</strong>", t)
+            out.append(_EM.sub(r"<em>\1</em>", t))
+    return "".join(out)
+
+
 def _html(md_lines, figures):
     """A minimal self-contained HTML rendering of the Markdown (tables, headings, images inline)."""
     figmap = {f"figures/{fname}": png for _, fname, png, _ in figures}
@@ -369,7 +426,7 @@ def _html(md_lines, figures):
                 body.append("<table>")
                 in_table, first_row = True, True
             tag = "th" if first_row else "td"
-            body.append("<tr>" + "".join(f"<{tag}>{html.escape(x)}</{tag}>" for x in cells) + "</tr>")
+            body.append("<tr>" + "".join(f"<{tag}>{inline(x)}</{tag}>" for x in cells) + "</tr>")
             first_row = False
             continue
         if in_table:
@@ -381,20 +438,20 @@ def _html(md_lines, figures):
             b64 = base64.b64encode(figmap.get(src, b"")).decode()
             body.append(f'<figure><img src="data:image/png;base64,{b64}" alt="{html.escape(cap)}"/></figure>')
         elif line.startswith("# "):
-            body.append(f"<h1>{html.escape(line[2:])}</h1>")
+            body.append(f"<h1>{inline(line[2:])}</h1>")
         elif line.startswith("## "):
-            body.append(f"<h2>{html.escape(line[3:])}</h2>")
+            body.append(f"<h2>{inline(line[3:])}</h2>")
         elif line.startswith("<details") or line.startswith("</details"):
             body.append(line)
         elif line.startswith("- "):
-            body.append(f"<p>&bull; {html.escape(line[2:])}</p>")
+            body.append(f"<p>&bull; {inline(line[2:])}</p>")
         elif line.strip():
-            t = html.escape(line).replace("**", "")
-            body.append(f"<p>{t}</p>")
+            body.append(f"<p>{inline(line)}</p>")
     if in_table:
         body.append("</table>")
     css = ("body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}table{border-collapse:collapse;"
-           "margin:.5em 0}td,th{border:1px solid #ccc;padding:2px 6px;font-size:90%}img{max-width:100%}")
+           "margin:.5em 0}td,th{border:1px solid #ccc;padding:2px 6px;font-size:90%}img{max-width:100%}"
+           "code{background:#f3f3f3;padding:0 2px}")
     return f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>demfem verification</title><style>{css}</style>" \
            f"</head><body>{''.join(body)}</body></html>\n"
 
@@ -413,7 +470,11 @@ def main(args=None) -> int:
     if not (d / "summary.json").is_file():
         print(f"error: {d / 'summary.json'} does not exist (run demfem verify --out {d} first)", file=sys.stderr)
         return EXIT_USAGE
-    p = render(d)
+    try:
+        p = render(d)
+    except SummaryError as e:
+        print(f"error: {' '.join(str(e).split())}", file=sys.stderr)
+        return EXIT_USAGE
     print(f"wrote {p['md']} and {p['html']}")
     return EXIT_OK
 

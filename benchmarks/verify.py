@@ -2,8 +2,11 @@
 
 ::
 
-    python -m benchmarks.verify [--quick] [--case NAME ...] [--out DIR] [--baseline FILE]
-                                [--tolerance-scale X] [--size tiny|quick|full] [--list]
+    demfem verify [--quick] [--case NAME ...] [--out DIR] [--baseline FILE] [--baseline-tol REL]
+                  [--tolerance-scale X] [--size tiny|quick|full] [--list] [--no-vtk]
+
+(``python -m benchmarks.verify`` takes the same options: both entry points build their parser
+with :func:`add_arguments`.)
 
 Writes ``DIR/summary.json`` (per case: name, metrics, tolerances, checks, passed, wall time,
 parameters; versions of numpy/numba/scikit-fem/demfem), ``DIR/<case>.npz`` (sampled fields),
@@ -11,7 +14,11 @@ parameters; versions of numpy/numba/scikit-fem/demfem), ``DIR/<case>.npz`` (samp
 ``DIR/report.html`` (see :mod:`benchmarks.report`).
 
 Exit codes: 0 all cases pass, 1 a case is outside its tolerances (or failed to run, or a metric
-got worse than the baseline beyond ``--baseline-tol``), 2 usage error.
+got worse than the baseline beyond ``--baseline-tol``), 2 usage error (also a ``--baseline`` file
+that cannot be read, is not a verify ``summary.json`` or holds no cases: one ``error:`` line).
+
+Progress: one line per case on stdout, and inside the long cases one line per phase on stderr
+(``      hill-cylinder: 1.03 p_lim: ramp, then hold (must collapse) (+41.2 s)``).
 
 ``main(args)`` takes an :class:`argparse.Namespace` (fields ``quick``, ``case``, ``out``,
 ``baseline``), a list of command-line strings, or None (``sys.argv``).
@@ -49,7 +56,8 @@ def add_arguments(parser):
     parser.add_argument("--baseline-tol", type=float, default=0.1, metavar="REL",
                         help="relative worsening of a toleranced metric flagged against the baseline (0.1)")
     parser.add_argument("--tolerance-scale", type=float, default=None, metavar="X",
-                        help="multiply every '<=' tolerance (testing: 0 makes every case fail)")
+                        help="scale every tolerance: ceilings x X, floors / X, bands about their midpoint "
+                             "(X > 1 looser, X < 1 tighter, 0 makes every case fail)")
     parser.add_argument("--size", choices=["tiny", "quick", "full"], default=None,
                         help="override the case size (tiny: smoke test)")
     parser.add_argument("--list", action="store_true", help="list the cases and exit")
@@ -98,8 +106,9 @@ def _clean(v):
 
 
 def compare_baseline(summary: dict, baseline: dict, rel: float = 0.1) -> list:
-    """Toleranced '<=' metrics that got worse than in ``baseline`` by more than ``rel``
-    (relative, with an absolute floor of 1 % of the tolerance). Returns a list of dicts."""
+    """Toleranced metrics that got worse than in ``baseline`` by more than ``rel`` (relative, with
+    an absolute floor of 1 % of the tolerance; a band's metric is worse further from the band's
+    midpoint). Returns a list of dicts."""
     old = {c["name"]: c for c in baseline.get("cases", [])}
     out = []
     for c in summary["cases"]:
@@ -115,11 +124,44 @@ def compare_baseline(summary: dict, baseline: dict, rel: float = 0.1) -> list:
                 worse = new_v > old_v * (1 + rel) + 0.01 * abs(tol)
             elif op == ">=":
                 worse = new_v < old_v * (1 - rel) - 0.01 * abs(tol)
+            elif op == "in":           # a band: worse = further from its midpoint
+                mid, half = 0.5 * (tol[0] + tol[1]), 0.5 * (tol[1] - tol[0])
+                worse = abs(new_v - mid) > abs(old_v - mid) * (1 + rel) + 0.01 * half
             else:
                 worse = new_v != old_v and old_v == tol
             if worse:
                 out.append(dict(case=c["name"], metric=k, baseline=old_v, value=new_v, tolerance=[op, tol]))
     return out
+
+
+def load_baseline(path) -> dict:
+    """A stored ``summary.json`` to compare with; ValueError (one line, naming the file) when it
+    cannot be read, is not JSON, is not a verify summary or holds no cases."""
+    try:
+        text = Path(path).read_text()
+    except OSError as e:
+        raise ValueError(f"cannot read baseline {str(path)!r}: {e.strerror or e}") from None
+    try:
+        b = json.loads(text)
+    except ValueError as e:
+        raise ValueError(f"baseline {str(path)!r} is not valid JSON: {e}") from None
+    if not isinstance(b, dict) or not isinstance(b.get("cases"), list):
+        raise ValueError(f"baseline {str(path)!r} is not a demfem verify summary.json (no 'cases' list)")
+    if not b["cases"]:
+        raise ValueError(f"baseline {str(path)!r} holds no cases; compare with a summary.json of a verify run")
+    bad = [k for k, c in enumerate(b["cases"]) if not (isinstance(c, dict) and isinstance(c.get("name"), str)
+                                                        and isinstance(c.get("metrics", {}), dict)
+                                                        and isinstance(c.get("tolerances", {}), dict))]
+    if bad:
+        raise ValueError(f"baseline {str(path)!r}: cases[{bad[0]}] is malformed (needs 'name', 'metrics', "
+                         "'tolerances')")
+    return b
+
+
+def _tol_text(op, tol):
+    if op == "in":
+        return f"in [{tol[0]:.4g}, {tol[1]:.4g}]"
+    return f"{op} {tol:.4g}"
 
 
 def write_vtk(out: Path, results: list):
@@ -138,7 +180,8 @@ def write_vtk(out: Path, results: list):
             pd = {}
             for fld in ("dem_stress", "dem_fem", "dem_exact"):
                 if pre + fld in a:
-                    pd[fld.replace("dem_", "stress_") if fld != "dem_stress" else "stress_dem"] = np.asarray(a[pre + fld], float)
+                    name = fld.replace("dem_", "stress_") if fld != "dem_stress" else "stress_dem"
+                    pd[name] = np.asarray(a[pre + fld], float)
             if "stress_dem" in pd and "stress_fem" in pd:
                 pd["error_vs_fem"] = pd["stress_dem"] - pd["stress_fem"]
             if pre + "dem_layer" in a:
@@ -182,7 +225,11 @@ def main(args=None) -> int:
         a = _parse(args)
     except SystemExit as e:
         return int(e.code) if isinstance(e.code, int) else EXIT_USAGE
+    if a.tolerance_scale is not None and not (math.isfinite(a.tolerance_scale) and a.tolerance_scale >= 0):
+        print(f"error: --tolerance-scale must be a finite number >= 0, got {a.tolerance_scale!r}", file=sys.stderr)
+        return EXIT_USAGE
     from . import cases as C
+    from . import registry
 
     if a.list:
         for n, c in C.CASES.items():
@@ -196,9 +243,9 @@ def main(args=None) -> int:
     baseline = None
     if a.baseline:
         try:
-            baseline = json.loads(Path(a.baseline).read_text())
-        except (OSError, ValueError) as e:
-            print(f"error: cannot read baseline {a.baseline!r}: {e}", file=sys.stderr)
+            baseline = load_baseline(a.baseline)
+        except ValueError as e:
+            print(f"error: {e}", file=sys.stderr)
             return EXIT_USAGE
     size = a.size or ("quick" if a.quick else "full")
     out = Path(a.out or "verify-out")
@@ -209,20 +256,23 @@ def main(args=None) -> int:
     results, t_all = [], time.perf_counter()
     for k, n in enumerate(names, 1):
         print(f"[{k}/{len(names)}] {n} (expected ~{C.CASES[n].expected_s.get(size, 0):.0f} s) ...", flush=True)
+        registry.set_progress(True, n)
         try:
             r = C.CASES[n].run(size=size, tolerance_scale=a.tolerance_scale)
         except Exception as e:   # a case that cannot run is a failed case, the others still run
             r = dict(name=n, description=C.CASES[n].description, size=size, metrics={}, tolerances={},
                      checks={}, passed=False, params={}, notes=[], wall_s=float("nan"), arrays={},
                      error=f"{type(e).__name__}: {e}", traceback=traceback.format_exc())
+        finally:
+            registry.set_progress(False)
         results.append(r)
         arrays = r.get("arrays") or {}
         if arrays:
             np.savez_compressed(out / f"{n}.npz", **{k2: np.asarray(v) for k2, v in arrays.items()})
         failed = [m for m, ok in r["checks"].items() if not ok]
         status = "PASS" if r["passed"] else "FAIL"
-        detail = r.get("error") or (", ".join(f"{m} = {r['metrics'].get(m, float('nan')):.4g} (tol {r['tolerances'][m][0]} "
-                                               f"{r['tolerances'][m][1]:.4g})" for m in failed))
+        detail = r.get("error") or (", ".join(f"{m} = {r['metrics'].get(m, float('nan')):.4g} "
+                                              f"(tol {_tol_text(*r['tolerances'][m])})" for m in failed))
         print(f"      {status} in {r['wall_s']:.1f} s{(': ' + detail) if detail else ''}", flush=True)
     summary = dict(schema=SCHEMA, created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
                    size=size, quick=size != "full", versions=versions(), wall_s=time.perf_counter() - t_all,

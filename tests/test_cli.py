@@ -1,8 +1,7 @@
-"""The ``demfem`` command line: run (DEM/FEM), check, verify/report delegation, exit codes, and a
+"""The ``demfem`` command line: run (DEM/FEM), check, verify/bench/report, exit codes, and a
 smoke test of every example scene at a coarse spacing with a physical check."""
 import json
 import math
-import shutil
 import subprocess
 import sys
 import types
@@ -115,11 +114,6 @@ def test_example_dem_smoke(name, tmp_path, capsys):
 
 
 def test_fem_run(tmp_path, capsys):
-    pytest.importorskip("fem")
-    import fem
-
-    if not hasattr(fem, "run"):
-        pytest.skip("fem.run not available yet")
     rc, out, err = run_cli(["run", EXAMPLES / "uniaxial.toml", "--solver", "fem", "--out", tmp_path,
                             "--set", "fem.mesh_size=0.1", "--set", "fem.order=1"], capsys)
     assert rc == 0, err
@@ -168,42 +162,140 @@ def test_cli_resume(tmp_path, capsys):
     assert "does not match" in err
 
 
-# --------------------------------------------------------------------------- delegation
-@pytest.mark.parametrize("cmd, mod", [(["verify", "--quick", "--case", "a", "--case", "b", "--out", "o",
-                                        "--baseline", "base.json"], "benchmarks.verify"),
-                                      (["report", "somedir"], "benchmarks.report")])
-def test_delegation(cmd, mod, capsys, monkeypatch):
+# --------------------------------------------------------------------------- verify, bench, report
+VERIFY_OPTIONS = ["--quick", "--case", "--out", "--baseline", "--baseline-tol", "--tolerance-scale", "--size",
+                  "--list", "--no-vtk"]
+
+
+def _options(help_text):
+    return {w.rstrip(",") for w in help_text.split() if w.startswith("--")}
+
+
+def test_verify_one_parser_for_both_entry_points(capsys):
+    """`demfem verify` and `python -m benchmarks.verify` document and take the same options."""
+    rc, out_cli, _ = run_cli(["verify", "--help"], capsys)
+    assert rc == 0 and out_cli.startswith("usage: demfem verify")
+    p = subprocess.run([sys.executable, "-m", "benchmarks.verify", "--help"], capture_output=True, text=True,
+                       timeout=120, cwd=Path(__file__).resolve().parent.parent)
+    assert p.returncode == 0 and p.stdout.startswith("usage: demfem verify")
+    assert _options(out_cli) == _options(p.stdout) == set(VERIFY_OPTIONS) | {"--help"}
+
+
+def test_verify_takes_every_documented_option(tmp_path, capsys, monkeypatch):
+    seen = {}
+    from benchmarks import verify
+
+    def fake_run(self, quick=True, *, size=None, tolerance_scale=None):
+        seen.update(size=size, tolerance_scale=tolerance_scale)
+        return dict(name=self.name, description="", size=size, metrics={"m": 1.0}, tolerances={"m": ["<=", 2.0]},
+                    checks={"m": True}, passed=True, params={}, notes=[], wall_s=0.1, arrays={})
+
+    from benchmarks import registry
+    monkeypatch.setattr(registry.Case, "run", fake_run)
+    rc, out, err = run_cli(["verify", "--quick", "--case", "lame", "--out", tmp_path / "v", "--baseline-tol", "0.2",
+                            "--tolerance-scale", "0.5", "--size", "tiny", "--no-vtk"], capsys)
+    assert rc == 0, err
+    assert seen == dict(size="tiny", tolerance_scale=0.5)
+    s = _summary(tmp_path / "v")
+    assert s["size"] == "tiny" and not (tmp_path / "v" / "verify.pvd").exists()
+    rc, out, err = run_cli(["verify", "--list"], capsys)
+    assert rc == 0 and "hill-cylinder" in out
+    assert verify.main(["--list"]) == 0
+
+
+@pytest.mark.parametrize("value", ["-1", "nan", "x"])
+def test_verify_bad_tolerance_scale(value, capsys):
+    rc, out, err = run_cli(["verify", "--list", "--tolerance-scale", value], capsys)
+    assert rc == 2
+    assert_clean_error(err)
+    assert "--tolerance-scale" in err and (value in err or "invalid float" in err)
+
+
+@pytest.mark.parametrize("content, msg", [("", "not valid JSON"), ("{not json", "not valid JSON"),
+                                          ("[]", "no 'cases' list"), ('{"cases": []}', "holds no cases"),
+                                          ('{"cases": [{"metrics": {}}]}', "cases[0] is malformed"),
+                                          (None, "cannot read baseline")])
+def test_verify_bad_baseline_is_an_error(content, msg, tmp_path, capsys, monkeypatch):
+    from benchmarks import registry
+    monkeypatch.setattr(registry.Case, "run", lambda *a, **k: pytest.fail("no case may run on a bad baseline"))
+    base = tmp_path / "base.json"
+    if content is not None:
+        base.write_text(content)
+    rc, out, err = run_cli(["verify", "--case", "lame", "--out", tmp_path / "v", "--baseline", base], capsys)
+    assert rc == 2
+    assert_clean_error(err)
+    assert msg in err and str(base) in err
+    assert not (tmp_path / "v" / "summary.json").exists()
+
+
+@pytest.mark.parametrize("which, argv, mod", [("dem", ["--sizes", "1e4", "--threads", "1"], "benchmarks.dem_speed"),
+                                              ("fem", ["--out", "f.json", "--dofs", "1e4"], "benchmarks.fem_speed")])
+def test_bench_passes_options_through(which, argv, mod, capsys, monkeypatch):
     seen = {}
     fake = types.ModuleType(mod)
-    fake.main = lambda argv: seen.setdefault("argv", argv) and 0
+    fake.main = lambda a: seen.setdefault("argv", a) and 0
     monkeypatch.setitem(sys.modules, mod, fake)
     import benchmarks
     monkeypatch.setattr(benchmarks, mod.split(".")[1], fake, raising=False)
-    rc, out, err = run_cli(cmd, capsys)
+    rc, out, err = run_cli(["bench", which, *argv], capsys)
     assert rc == 0, err
-    if cmd[0] == "verify":
-        assert seen["argv"] == ["--quick", "--case", "a", "--case", "b", "--out", "o", "--baseline", "base.json"]
-    else:
-        assert seen["argv"] == ["somedir"]
+    assert seen["argv"] == argv
 
 
-@pytest.mark.parametrize("cmd, mod", [(["verify", "--quick"], "benchmarks.verify"),
-                                      (["report", "d"], "benchmarks.report")])
-def test_delegation_missing(cmd, mod, capsys, monkeypatch):
-    monkeypatch.setitem(sys.modules, mod, None)  # import raises ModuleNotFoundError
-    rc, out, err = run_cli(cmd, capsys)
+def test_bench_usage(capsys):
+    rc, out, _ = run_cli(["bench", "dem", "--help"], capsys)
+    assert rc == 0 and out.startswith("usage: demfem bench dem") and "--sizes" in out
+    rc, out, err = run_cli(["bench", "fem"], capsys)              # fem_speed needs --out
+    assert rc == 2 and "--out" in err and "Traceback" not in err
+    rc, out, err = run_cli(["bench", "gpu"], capsys)
     assert rc == 2
     assert_clean_error(err)
-    assert mod in err and "not available" in err
+
+
+def test_bench_runs_the_dem_benchmark(tmp_path, capsys):
+    """`demfem bench dem` really runs benchmarks/dem_speed.py (one small size, one thread)."""
+    p = subprocess.run([sys.executable, "-m", "benchmarks.cli", "bench", "dem", "--sizes", "1e3", "--threads", "1",
+                        "--repeats", "1", "--json", str(tmp_path / "d.json")], capture_output=True, text=True,
+                       timeout=300, cwd=Path(__file__).resolve().parent.parent)
+    assert p.returncode == 0, p.stderr
+    rows = json.loads((tmp_path / "d.json").read_text())
+    assert len(rows) == 1 and rows[0]["threads"] == 1 and 900 <= rows[0]["n"] <= 1100
+    assert rows[0]["element_steps_per_s"] > 0 and str(rows[0]["n"]) in p.stdout
+
+
+def test_report_delegation(capsys, monkeypatch):
+    seen = {}
+    fake = types.ModuleType("benchmarks.report")
+    fake.main = lambda argv: seen.setdefault("argv", argv) and 0
+    monkeypatch.setitem(sys.modules, "benchmarks.report", fake)
+    import benchmarks
+    monkeypatch.setattr(benchmarks, "report", fake, raising=False)
+    rc, out, err = run_cli(["report", "somedir"], capsys)
+    assert rc == 0, err
+    assert seen["argv"] == ["somedir"]
+
+
+@pytest.mark.parametrize("content, msg", [("{", "is not valid JSON"), ('{"cases": 3}', "no 'cases' list"),
+                                          ('{"cases": [{"name": "a", "tolerances": {"m": 1}}]}',
+                                           "cases[0] is malformed")])
+def test_report_malformed_summary(content, msg, tmp_path, capsys):
+    (tmp_path / "summary.json").write_text(content)
+    rc, out, err = run_cli(["report", tmp_path], capsys)
+    assert rc == 2
+    assert_clean_error(err)
+    assert msg in err and str(tmp_path / "summary.json") in err
+    p = subprocess.run([sys.executable, "-m", "benchmarks.cli", "report", str(tmp_path)], capture_output=True,
+                       text=True, timeout=120, cwd=Path(__file__).resolve().parent.parent)
+    assert p.returncode == 2 and "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
 
 def test_delegation_failure_code(capsys, monkeypatch):
-    fake = types.ModuleType("benchmarks.verify")
+    fake = types.ModuleType("benchmarks.report")
     fake.main = lambda argv: 1
-    monkeypatch.setitem(sys.modules, "benchmarks.verify", fake)
+    monkeypatch.setitem(sys.modules, "benchmarks.report", fake)
     import benchmarks
-    monkeypatch.setattr(benchmarks, "verify", fake, raising=False)
-    assert cli.main(["verify"]) == 1
+    monkeypatch.setattr(benchmarks, "report", fake, raising=False)
+    assert cli.main(["report", "d"]) == 1
 
 
 # --------------------------------------------------------------------------- usage errors
@@ -235,10 +327,9 @@ def test_set_override(tmp_path, capsys):
     assert rc == 2 and "[3]" in err
 
 
-@pytest.mark.skipif(shutil.which("demfem") is None, reason="console script not installed")
-def test_console_script(tmp_path):
-    p = subprocess.run(["demfem", "check", str(EXAMPLES / "periodic.toml")], capture_output=True, text=True,
-                       timeout=60)
+def test_subprocess_cli(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "benchmarks.cli", "check", str(EXAMPLES / "periodic.toml")],
+                       capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
     bad = tmp_path / "bad.toml"
     bad.write_text("[scene\n")

@@ -1,13 +1,16 @@
-"""Verification suite plumbing (issue 4, items 2, 3, 5): every case smoke-runs at tiny size with a
-physics assertion; summary.json schema; exit codes (1 with a deliberately broken tolerance,
-2 on usage errors); baseline comparison; report re-rendering."""
+"""Verification suite plumbing (issue 4, items 2, 3, 5; issue 10, item 6): every case runs at tiny
+size and must pass the tolerances it declares for that size (nothing looser of the tests' own);
+summary.json schema; exit codes (1 with a deliberately broken tolerance, 2 on usage errors);
+baseline comparison; report re-rendering; a plastic zone 20 % too large fails its case."""
 import json
 import os
 
+import numpy as np
 import pytest
 
 from benchmarks import cases as C
-from benchmarks import report, verify
+from benchmarks import cases_plastic as P
+from benchmarks import registry, report, verify
 
 os.environ.setdefault("DEMFEM_NO_PYVISTA", "1")
 
@@ -19,9 +22,9 @@ def tiny():
 
 
 def test_registry():
-    assert set(C.CASES) == {"isotropy", "poisson-range", "lame", "kirsch", "inclusion",
-                            "plastic-homogeneous", "nl1", "hill-cylinder", "plastic-hole",
-                            "plastic-inclusion"}
+    assert list(C.CASES) == ["isotropy", "poisson-range", "lame", "kirsch", "inclusion", "plastic-hole",
+                             "plastic-homogeneous", "nl1", "hill-cylinder", "plastic-inclusion"]
+    assert C.CASES is registry.CASES
     for c in C.CASES.values():
         assert c.tolerances and c.description and set(c.expected_s) == {"tiny", "quick", "full"}
 
@@ -30,68 +33,75 @@ def test_case_results_shape(tiny):
     for n, r in tiny.items():
         assert r["name"] == n and isinstance(r["passed"], bool) and r["wall_s"] > 0
         assert set(r["checks"]) == set(r["tolerances"])
-        for k in r["tolerances"]:
-            assert k in r["metrics"], (n, k)
         json.dumps({k: v for k, v in r.items() if k != "arrays"}, default=str)
 
 
-def test_isotropy_physics(tiny):
-    m = tiny["isotropy"]["metrics"]
-    assert m["hex.E_spread"] < 1e-4 and m["hex.E_err"] < 1e-4
-    assert m["random.E_err"] < 0.02
-    assert m["square_pairwise.E_spread"] > 0.1          # the classical square lattice is anisotropic
+@pytest.mark.parametrize("name", list(C.CASES))
+def test_case_passes_its_tiny_tolerances(tiny, name):
+    """The case's own verdict at tiny size, against the tolerances it declares and reports for tiny."""
+    r, case = tiny[name], C.CASES[name]
+    declared = case.tolerances_for("tiny")
+    assert {k: [op, v] for k, (op, v) in r["tolerances"].items()} == \
+        {k: [op, list(v) if op == "in" else v] for k, (op, v) in declared.items()}
+    for k in declared:
+        assert k in r["metrics"] and np.isfinite(r["metrics"][k]), (name, k)
+    failed = {k: (r["metrics"][k], r["tolerances"][k]) for k, ok in r["checks"].items() if not ok}
+    assert r["passed"], failed
 
 
-def test_poisson_range_physics(tiny):
-    r = tiny["poisson-range"]
-    assert r["metrics"]["strain.nu_rel_err_max"] < 5e-3
-    assert r["metrics"]["lagged_boundary_mismatches"] == 0.0
-    a = r["arrays"]
-    nu = a["nu"]
-    # the lagged scheme diverges at nu = -0.9 in both planes, plane stress already at -0.4
-    assert a["strain_lagged_diverged"][nu == -0.9].all() and a["stress_lagged_diverged"][nu == -0.4].all()
-    assert not a["strain_lagged_diverged"][nu == 0.3].any()
+def test_inclusion_reports_scene_values(tiny):
+    for contrast in ("stiff", "soft"):
+        sc = C.inclusion_scene("tiny", contrast)
+        prm = tiny["inclusion"]["params"][contrast]
+        assert prm["R"] == registry.region_radius(sc) and prm["S"] == registry.load_values(sc, "traction")["tx"]
 
 
-def test_lame_physics(tiny):
-    m = tiny["lame"]["metrics"]
-    assert m["fem_vs_exact.interior.tensor.l2"] < 0.01
-    assert m["dem_vs_exact.interior.tensor.l2"] < 0.15      # coarse (a/d = 10) DEM, first order
-    assert m["load_resultant_err"] < 0.01                    # the pressure resultant p a on the cut
-
-
-def test_kirsch_physics(tiny):
-    m = tiny["kirsch"]["metrics"]
-    assert 3.2 < m["scf_fem"] < 3.5          # plate 10 R wide: above Kirsch's 3 (Heywood strip: 3.14)
-    assert 2.8 < m["scf_dem"] < 4.0
-    assert m["scf_fit_bias"] < 0.02
-
-
-def test_inclusion_physics(tiny):
-    m = tiny["inclusion"]["metrics"]
-    assert m["stiff.fem_sxx_in"] > 1.1e8 > 0.8e8 > m["soft.fem_sxx_in"]   # stiff attracts, soft sheds load
-    assert m["stiff.dem_sxx_in"] > 1.05e8 and m["soft.dem_sxx_in"] < 0.8e8
-    assert m["stiff.fem_vs_exact"] < 0.08
-
-
-def test_plastic_cases_physics(tiny):
-    assert tiny["plastic-homogeneous"]["metrics"]["max_err"] < 0.01
-    assert tiny["nl1"]["metrics"]["max_rel_err"] < 0.02
+def test_hill_collapse_still_counted(tiny):
+    """Above the limit load the displacement keeps growing: collapse; below it the rate decays."""
     m = tiny["hill-cylinder"]["metrics"]
-    assert m["elastic_bore_err"] < 0.05 and m["settles_below"] == 1.0
-    assert m["front_err_in_elements"] <= 1.0      # measured 0.5 (tiny and quick)
-    assert tiny["plastic-hole"]["metrics"]["curve_max_dev"] < 0.05
+    assert m["collapses_above"] == 1.0 and m["above_rate_ratio"] > P.COLLAPSE_RATE_RATIO
+    assert m["settles_below"] == 1.0 and m["below_rate_ratio"] < P.COLLAPSE_RATE_RATIO
 
 
-def test_plastic_inclusion_physics(tiny):
-    r = tiny["plastic-inclusion"]
-    m, S = r["metrics"], r["params"]["S"]               # measured at tiny (R/d = 6): 0.0088, 0.0054, 0.71, 0.052
-    assert m["curve_max_dev"] < 0.02
-    assert m["inside_err_fem"] < 0.02
-    assert m["inclusion_plastic_fraction_fem"] == 1.0    # the soft inclusion yields throughout
-    assert 0.2 * S < m["fem_syy_in"] < 0.4 * S           # and sheds load (measured 0.30 S)
-    assert m["matrix_plastic_zone_jaccard"] > 0.6 and m["plastic_area_ratio"] > 0.7
-    assert m["inclusion_mean_ep_err"] < 0.1
+def _grow(x, zone, A, factor, allowed):
+    """``zone`` grown outwards within ``allowed`` (the nearest elements first) to ``factor`` times its area."""
+    from scipy.spatial import cKDTree
+
+    out = zone.copy()
+    dist, _ = cKDTree(x[zone]).query(x)
+    for k in np.argsort(dist):
+        if A[out].sum() >= factor * A[zone].sum():
+            break
+        out[k] |= bool(allowed[k])
+    return out
+
+
+@pytest.mark.parametrize("name", ["plastic-hole", "plastic-inclusion"])
+def test_plastic_zone_too_large_fails(tiny, name):
+    """A DEM plastic zone 20 % larger than the FEM's fails its case (at tiny and quick tolerances),
+    the FEM's own zone passes, and the run's zone reproduces the run's metrics."""
+    r, case = tiny[name], C.CASES[name]
+    a = r["arrays"]
+    x, A, inner, ep_f = a["dem_x"], a["dem_area"], a["dem_inner"], a["fem_ep_at_dem"] > 1e-5
+    matrix = a.get("dem_matrix")
+    everywhere = np.ones(len(A), bool)
+
+    def verdict(ep_d, size="tiny"):
+        m = dict(r["metrics"], **P.zone_metrics(A, ep_d, ep_f, inner, matrix))
+        return m, case.evaluate(m, size)
+
+    assert verdict(a["dem_ep"] > 1e-5)[0] == r["metrics"]
+    m, (_, checks, passed) = verdict(ep_f)
+    zone_keys = [k for k in case.tolerances if "plastic_area_ratio" in k or "jaccard" in k]
+    assert m["plastic_area_ratio"] == 1.0 and all(checks[k] for k in zone_keys) and passed == r["passed"]
+    grow = [("plastic_area_ratio", ep_f, everywhere)]
+    if matrix is not None:
+        grow.append(("matrix_plastic_area_ratio", ep_f & matrix, matrix.astype(bool)))
+    for key, zone, allowed in grow:
+        big = ep_f | _grow(x, zone, A, 1.2, allowed)
+        for size in ("tiny", "quick"):
+            m, (_, checks, passed) = verdict(big, size)
+            assert m[key] >= 1.2 - 1e-9 and not checks[key] and not passed, (key, size, m[key])
 
 
 def test_broken_tolerance_fails(tiny):
@@ -143,3 +153,29 @@ def test_namespace_args(tmp_path):
 
     ns = argparse.Namespace(quick=True, case=["nope"], out=str(tmp_path), baseline=None)
     assert verify.main(ns) == 2
+
+
+def test_report_html_renders_inline_markdown():
+    assert report.inline("read *what vs what* and `a*b`, **bold**") == \
+        "read <em>what vs what</em> and <code>a*b</code>, <strong>bold</strong>"
+    assert report.inline("2 * 3 * 4 <b>") == "2 * 3 * 4 &lt;b&gt;"
+    html = report._html(["# T", "*caption*", "- a `x` note", "| `m` | *v* |", "|---|---|"], [])
+    assert "<p><em>caption</em></p>" in html and "<code>x</code>" in html and "<th><code>m</code></th>" in html
+    assert "*" not in html.split("<body>")[1] and "`" not in html
+
+
+def test_verify_progress_per_phase(tmp_path, capsys, monkeypatch):
+    """A case's phases print one line each on stderr while verify runs it (and only then)."""
+    def runner(size):
+        registry.phase("first phase")
+        registry.phase("second phase")
+        return dict(metrics={"m": 1.0})
+
+    monkeypatch.setitem(registry.CASES, "fake", registry.Case("fake", "a fake case", runner, {"m": ("<=", 2.0)},
+                                                              dict(tiny=1, quick=1, full=1)))
+    assert verify.main(["--case", "fake", "--size", "tiny", "--out", str(tmp_path), "--no-vtk"]) == 0
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if "fake:" in ln]
+    assert len(lines) == 2 and "first phase" in lines[0] and "second phase" in lines[1] and "(+" in lines[0]
+    registry.CASES["fake"].run(size="tiny")              # outside verify: silent
+    assert "phase" not in capsys.readouterr().err

@@ -23,7 +23,8 @@ def test_tradeoff_local_and_outputs(tmp_path):
 
 def test_tradeoff_points():
     pts = tradeoff.points("lame", quick=True)
-    assert pts[0] == dict(tradeoff.BASE, per_length=40) and len(pts) == len({json.dumps(p, sort_keys=True) for p in pts})
+    assert pts[0] == dict(tradeoff.BASE, per_length=40)
+    assert len(pts) == len({json.dumps(p, sort_keys=True) for p in pts})
 
 
 def test_tradeoff_dask_in_process():
