@@ -108,6 +108,7 @@ def _nl1(size):
 
 HOLD_WINDOWS = 8
 COLLAPSE_RATE_RATIO = 0.1     # rate over the last half of the hold / over the first half: above = not decaying
+BLOW_UP_RATE_RATIO = 1e6      # the rate ratio reported for a run that blew up under the held load (finite for JSON)
 
 
 def hold(sim, ur, budget, tol, windows=HOLD_WINDOWS):
@@ -118,10 +119,11 @@ def hold(sim, ur, budget, tol, windows=HOLD_WINDOWS):
     growing at an undecaying (or rising) rate, a settling body's rate decays. Returns ``dict(settled,
     collapsed, rate_ratio, du)``: ``rate_ratio`` is the mean displacement increment per window over
     the last half of the windows over that of the first half (0 when the body reached equilibrium,
-    ``inf`` on a blow-up), ``collapsed`` is ``rate_ratio > COLLAPSE_RATE_RATIO``; ``settled`` only
-    says whether ``tol`` was reached within the budget. Measured at tiny size (d = 0.05, windows of
-    T/10): at 1.03 p_lim the increments stay at 0.007-0.035 m per window over 2 T, at 0.97 p_lim
-    they fall from 3e-4 m to 2e-8 m in one window."""
+    ``BLOW_UP_RATE_RATIO`` when the run blew up: unbounded growth); ``collapsed`` is ``rate_ratio >
+    COLLAPSE_RATE_RATIO``; ``settled`` only says whether ``tol`` was reached within the budget.
+    Measured at tiny size (d = 0.05, windows of T/10): at 1.03 p_lim the increments stay at
+    0.007-0.035 m per window over 2 T, at 0.97 p_lim they fall from 3e-4 m to 2e-8 m in one window;
+    at quick size (d = 0.025) the 1.03 p_lim run blew up during the hold."""
     from dem.simulation import SimulationError
 
     if windows < 2:
@@ -133,14 +135,14 @@ def hold(sim, ur, budget, tol, windows=HOLD_WINDOWS):
         try:
             done = sim.advance(n_win, stop_ratio=tol)
         except SimulationError:
-            return dict(settled=False, collapsed=True, rate_ratio=math.inf, du=np.diff(us))
+            return dict(settled=False, collapsed=True, rate_ratio=BLOW_UP_RATE_RATIO, du=np.diff(us))
         us.append(ur())
         if done < n_win or sim.unbalanced_ratio < tol:
             return dict(settled=True, collapsed=False, rate_ratio=0.0, du=np.diff(us))
     du = np.abs(np.diff(us))
     h = windows // 2
     first, last = du[:h].mean(), du[-h:].mean() if h else du.mean()
-    ratio = float(last / first) if first > 0 else (math.inf if last > 0 else 0.0)
+    ratio = float(last / first) if first > 0 else (BLOW_UP_RATE_RATIO if last > 0 else 0.0)
     return dict(settled=False, collapsed=ratio > COLLAPSE_RATE_RATIO, rate_ratio=ratio, du=du)
 
 
@@ -160,7 +162,7 @@ def hill_setup(size):
 def hill_run(size, f, budget=None, tol=1e-5):
     """Ramp the Hill cylinder to ``f`` p_lim over T, then :func:`hold` for ``budget`` (default 2 T)
     at an equilibrium tolerance ``tol``. Returns (hold verdict, mean radial bore displacement, sim)."""
-    from dem.simulation import Simulation
+    from dem.simulation import Simulation, SimulationError
     from scene import BoundaryCondition, LoadingProgramme
 
     base, mat, plim, d, T = hill_setup(size)
@@ -170,13 +172,16 @@ def hill_run(size, f, budget=None, tol=1e-5):
                     dem=dict(spacing=d, damping="local", damping_coefficient=0.7, equilibrium_tol=tol,
                              max_settle_time=2 * T))
     sim = Simulation(sc)
-    sim.run(settle=False)
     el = np.flatnonzero(sim.bc.fext.any(axis=1))
     x0 = sim.x0[el]
 
     def ur():
         return float(np.mean(np.einsum("ij,ij->i", sim.displacement[el], x0) / np.linalg.norm(x0, axis=1)))
 
+    try:
+        sim.run(settle=False)
+    except SimulationError:           # blew up during the ramp: unbounded growth, collapse
+        return dict(settled=False, collapsed=True, rate_ratio=BLOW_UP_RATE_RATIO, du=np.zeros(0)), ur(), sim
     verdict = hold(sim, ur, 2 * T if budget is None else budget, tol)
     return verdict, ur(), sim
 
@@ -226,8 +231,9 @@ def _hill(size):
                        "(2/sqrt3) sigma_y ln(b/a); the elastic bore displacement is checked against Lame",
                        "collapse is decided by displacement growth under the held load (2 T in 8 windows): "
                        "rate_ratio = mean bore-displacement increment per window over the last 4 windows / "
-                       "over the first 4 (0 when the run reached its equilibrium tolerance); not reaching the "
-                       "tolerance in time is not collapse (below_reached_tol reports it)",
+                       "over the first 4 (0 when the run reached its equilibrium tolerance, 1e6 when it blew up: "
+                       "unbounded growth); not reaching the tolerance in time is not collapse (below_reached_tol "
+                       "reports it)",
                        "plastic front at 0.8 p_lim: the radius where half the elements (FEM: quadrature points) "
                        "of a radial bin (width d/2) have ep > 1e-6, DEM vs the FEM of the same cylinder (nu = 0.3, "
                        "h = d); Hill's radius (exact for nu = 1/2) is reported beside it. The FEM's nodal ep (L2 "

@@ -31,7 +31,8 @@ LENGTH = {"lame": 0.5, "kirsch": 0.1}      # wall thickness b - a; hole radius
 BASE = dict(per_length=20, dt_safety=0.8, damping=0.7, transits=10.0)  # the suite defaults
 SWEEP = {"per_length": [5, 10, 20, 40, 80], "dt_safety": [0.25, 0.5, 0.8, 0.95], "damping": [0.3, 0.5, 0.7, 0.9],
          "transits": [2.0, 5.0, 10.0, 20.0, 40.0, 80.0]}
-QUICK_SWEEP = {"per_length": [5, 10, 20], "dt_safety": [0.5, 0.8, 0.95], "damping": [0.3, 0.7], "transits": [5.0, 10.0, 40.0]}
+QUICK_SWEEP = {"per_length": [5, 10, 20], "dt_safety": [0.5, 0.8, 0.95], "damping": [0.3, 0.7],
+               "transits": [5.0, 10.0, 40.0]}
 COST = "dem_cpu_s"   # the DEM's CPU time (wall time on shared cores is noisy); wall time is recorded too
 KIRSCH_RES = {"per_length": [4, 8, 12]}    # hole radius / d (kirsch elements grow as (5 R / d)^2)
 
@@ -122,7 +123,8 @@ def run_all(jobs, workers=2, scheduler=None, progress=print):
         for k, f in enumerate(as_completed(futs), 1):
             rows.append(f.result())
             r = rows[-1]
-            progress(f"  [{k}/{len(jobs)}] {r['case']} {r['params']} -> error {r['error']:.4g}, {r['dem_cpu_s']:.2f} s CPU")
+            progress(f"  [{k}/{len(jobs)}] {r['case']} {r['params']} -> error {r['error']:.4g}, "
+                     f"{r['dem_cpu_s']:.2f} s CPU")
     return rows
 
 
@@ -133,8 +135,8 @@ def write(out: Path, rows):
     md = ["# DEM speed / accuracy trade-off", "",
           "Error: lame = interior tensor L2 error vs the closed form; kirsch = |SCF_dem / SCF_fem - 1|. "
           "Cost: CPU time of the DEM run alone (one numba thread; wall time recorded too, noisy on shared "
-          "cores). Base setting (the suite defaults): dt_safety 0.8, local damping 0.7, 10 P-wave transits; one factor varied "
-          "at a time.", ""]
+          "cores). Base setting (the suite defaults): dt_safety 0.8, local damping 0.7, 10 P-wave transits; "
+          "one factor varied at a time.", ""]
     import matplotlib
 
     matplotlib.use("Agg")
@@ -159,7 +161,8 @@ def write(out: Path, rows):
                       (f"{r['params']} ({r[COST]:.3g} s CPU, error {r['error']:.4g})" if r else "none reached"))
         md += [""]
         for key, mk in (("per_length", "o"), ("dt_safety", "s"), ("damping", "^"), ("transits", "v")):
-            base = [r for r in rc if all(r["params"][k] == BASE[k] or k == key for k in ("dt_safety", "damping", "transits"))
+            base = [r for r in rc
+                    if all(r["params"][k] == BASE[k] or k == key for k in ("dt_safety", "damping", "transits"))
                     and (key == "per_length" or r["params"]["per_length"] == rc[0]["params"]["per_length"])]
             xs = [r[COST] for r in base if np.isfinite(r["error"])]
             ys = [r["error"] for r in base if np.isfinite(r["error"])]

@@ -135,7 +135,9 @@ def test_hold_equilibrium_and_blow_up():
             raise SimulationError("blew up", 0, 0, None)
 
     v = P.hold(Boom(lambda t: 0.0), lambda: 0.0, 800.0, tol=1e-6)
-    assert v["collapsed"] and v["rate_ratio"] == math.inf
+    assert v["collapsed"] and v["rate_ratio"] == P.BLOW_UP_RATE_RATIO
+    case = R.get("hill-cylinder")
+    assert case.evaluate({"above_rate_ratio": v["rate_ratio"]})[1]["above_rate_ratio"]      # a blow-up is collapse
 
 
 def test_hill_late_settling_cylinder_is_not_collapse():
