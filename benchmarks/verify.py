@@ -29,6 +29,7 @@ import argparse
 import datetime as _dt
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -228,6 +229,15 @@ def main(args=None) -> int:
     if a.tolerance_scale is not None and not (math.isfinite(a.tolerance_scale) and a.tolerance_scale >= 0):
         print(f"error: --tolerance-scale must be a finite number >= 0, got {a.tolerance_scale!r}", file=sys.stderr)
         return EXIT_USAGE
+    if a.tolerance_scale is None and os.environ.get("DEMFEM_TOL_SCALE") is not None:
+        env = os.environ["DEMFEM_TOL_SCALE"]
+        try:
+            a.tolerance_scale = float(env)
+        except ValueError:
+            a.tolerance_scale = math.nan
+        if not (math.isfinite(a.tolerance_scale) and a.tolerance_scale >= 0):
+            print(f"error: DEMFEM_TOL_SCALE must be a finite number >= 0, got {env!r}", file=sys.stderr)
+            return EXIT_USAGE
     from . import cases as C
     from . import registry
 

@@ -211,6 +211,14 @@ def test_verify_bad_tolerance_scale(value, capsys):
     assert "--tolerance-scale" in err and (value in err or "invalid float" in err)
 
 
+def test_verify_bad_tolerance_scale_env(capsys, monkeypatch):
+    monkeypatch.setenv("DEMFEM_TOL_SCALE", "-2")
+    rc, out, err = run_cli(["verify", "--list"], capsys)
+    assert rc == 2
+    assert_clean_error(err)
+    assert "DEMFEM_TOL_SCALE must be a finite number >= 0, got '-2'" in err
+
+
 @pytest.mark.parametrize("content, msg", [("", "not valid JSON"), ("{not json", "not valid JSON"),
                                           ("[]", "no 'cases' list"), ('{"cases": []}', "holds no cases"),
                                           ('{"cases": [{"metrics": {}}]}', "cases[0] is malformed"),
