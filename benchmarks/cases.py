@@ -89,45 +89,45 @@ LAGGED_THEORY = {"strain": -0.5, "stress": -1.0 / 3.0}   # model notes section 4
 BISECT_TOL = 1e-3
 
 
-def lagged_growth(nu, plane, n_cells=4, steps=200):
+def lagged_growth(nu, plane, n_cells=4, steps=101):
     """Per-step amplification |g| of the lagged mean-stress scheme, measured on a periodic hex cell.
 
     A homogeneous strain ramp keeps every element in the same state, so the only transient is the
     lagged mean-stress recursion dm_n = f + g dm_(n-1) (notes section 4: g = 2 nu in plane strain,
-    2 nu / (1 + nu) in plane stress). Its second difference of the macro stress decays or grows as
-    g^n: ``|g| = (e1 / e0)^(1 / (steps + 3))`` from that second difference at the start (e0) and
-    ``steps + 3`` steps later (e1). A blow-up reads as ``inf``; a transient at round-off level
-    (|g| ~ 0) as 0. Measured (n_cells 4, 200 steps): |g| = 1.002000 at nu = -0.501 plane strain,
-    0.998000 at -0.499 (theory 1.002, 0.998)."""
+    2 nu / (1 + nu) in plane stress). Once the (5-step) ramp is over (f = 0) the macro stress is
+    s_n = s_inf + C g^n; sampled at step 10, ``steps`` and 2 ``steps`` later, its differences D1, D2
+    give ``|g| = |D2 / D1|^(1 / steps)`` (three kernel calls). A blow-up reads as ``inf``; a
+    transient at round-off level (|D1| < 1e-9 |s|: |g| ~ 0) as 0. Measured (n_cells 4, 101 steps):
+    |g| = 1.0200000, 0.9800000, 1.0020000, 0.9980000 at nu = -0.51, -0.49, -0.501, -0.499 plane
+    strain; 1.0303030, 0.9850746 at -0.34, -0.33 plane stress (theory |2 nu|, |2 nu / (1 + nu)|)."""
     from dem.homogeneous import periodic_scene
     from dem.packing import periodic_lattice
     from dem.simulation import Simulation, SimulationError
-    from scene import material
+    from scene import LoadingProgramme, material
 
     m = material(rho=2000.0, E=70e9, nu=nu)
     eps = 1e-6
     sc = periodic_scene(m, plane, (eps, 0, 0), mean_stress="lagged", n_cells=n_cells)
-    sim = Simulation(sc, periodic_lattice("hex", sc.geometry.width, sc.geometry.height, sc.dem.spacing))
-
-    def second_difference():
-        s = []
-        for _ in range(3):
-            sim.advance(1)
-            s.append(sim.macro_stress())
-        s = np.array(s)
-        return float(np.abs(s[2] - 2 * s[1] + s[0]).max())
-
+    p = periodic_lattice("hex", sc.geometry.width, sc.geometry.height, sc.dem.spacing)
+    dt = Simulation(sc, p).dt
+    # a 5-step strain ramp: it excites the transient; the cell stays homogeneous whatever the rate
+    sim = Simulation(sc.with_(loading=LoadingProgramme((0.0, 5 * dt), (0.0, 1.0))), p, dt=dt)
+    ramp = 10
     try:
-        e0 = second_difference()
-        sim.advance(steps)
-        e1 = second_difference()
+        s = []
+        for n in (ramp, steps, steps):
+            sim.advance(n)
+            s.append(sim.macro_stress())
     except SimulationError:
         return math.inf
-    if not np.isfinite(e1):
+    s = np.array(s)
+    if not np.all(np.isfinite(s)):
         return math.inf
-    if e0 <= 1e-12 * m.E * eps:          # no lagged transient excited (nu = 0: g = 0)
+    d1, d2 = s[1] - s[0], s[2] - s[1]
+    k = int(np.argmax(np.abs(d1)))
+    if abs(d1[k]) <= 1e-9 * np.abs(s).max():     # no transient above round-off (nu = 0, g = 0: |D1| 6e-11 |s|)
         return 0.0
-    return float((e1 / e0) ** (1.0 / (steps + 3)))
+    return float(abs(d2[k] / d1[k]) ** (1.0 / steps))
 
 
 def lagged_boundary(plane, lo=-0.99, hi=-0.1, tol=BISECT_TOL, **kw):
@@ -156,7 +156,7 @@ def boundary_metrics(found: dict, theory: dict = LAGGED_THEORY) -> dict:
     return out
 
 
-def _lagged_diverges(nu, plane, n_cells=4, steps=200):
+def _lagged_diverges(nu, plane, n_cells=4, steps=101):
     """The grid's divergence flag: |g| > 1 (see :func:`lagged_growth`)."""
     return lagged_growth(nu, plane, n_cells, steps) > 1.0
 
@@ -209,13 +209,13 @@ def _poisson(size):
     metrics.update(boundary_metrics(found))
     metrics["lagged_bisection_evaluations"] = float(evals)
     return dict(metrics=metrics, arrays=arrays,
-                params=dict(nus=nus, packing="hex", n_cells=n_cells, lagged_steps=200, lagged_n_cells=4, E=70e9,
+                params=dict(nus=nus, packing="hex", n_cells=n_cells, lagged_steps=101, lagged_n_cells=4, E=70e9,
                             bisection_tol=BISECT_TOL, expected_lagged_boundary=LAGGED_THEORY),
                 notes=["pair-wise baseline (volume term off, hex): ks/kn fitted to the in-plane nu; it cannot exceed "
                        "nu_2D = 1/3 (plane stress nu 1/3, plane strain nu 1/4): pairwise_nu_max",
                        "apparent constants from the stable mean-stress scheme; the lagged (paper's) scheme's "
                        "per-step amplification |g| of its mean-stress transient is measured on a periodic hex "
-                       "cell (4 x 4, 200 steps); it diverges where |g| > 1",
+                       "cell (4 x 4, after the strain ramp, over 2 x 101 steps); it diverges where |g| > 1",
                        "lagged_boundary: the lowest stable nu found by bisection on |g| > 1 over [-0.99, -0.1] "
                        "to a bracket of 1e-3 in nu; lagged_boundary_err: its distance from the theory "
                        "(-1/2 plane strain, -1/3 plane stress); lagged_boundary_mismatches (informative) counts "
