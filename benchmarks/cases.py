@@ -461,7 +461,8 @@ def _inclusion(size):
                        "fem_vs_exact measures the finite-size effect"])
 
 
-INCLUSION_TINY_TOL = {}    # tiny (R/d = 5): inside_err_fem 0.037 stiff, 0.034 soft
+# tiny (R/d = 5): inside_err_fem 0.0489 stiff, 0.0318 soft
+INCLUSION_TINY_TOL = {"stiff.inside_err_fem": ("<=", 0.06), "soft.inside_err_fem": ("<=", 0.06)}
 INCLUSION_TOL = {"stiff.inside_err_fem": ("<=", 0.05), "soft.inside_err_fem": ("<=", 0.05)}
 
 

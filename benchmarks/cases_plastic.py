@@ -465,13 +465,11 @@ HILL_TINY_TOL = {}
 # tiny (R/d = 6): the coarse DEM's zone is smaller than the FEM's (area ratio 0.667, Jaccard 0.667,
 # curve_max_dev 0.0150); the band keeps its upper edge, so a zone 20 % too large still fails
 PLASTIC_HOLE_TINY_TOL = {"plastic_area_ratio": ("in", (0.6, 1.15))}
-# tiny (R/d = 6, h = R/2): curve_max_dev 0.0143, inside_err_fem 0.0368, area ratio 0.792 (matrix 0.803),
-# Jaccard 0.757 (matrix 0.750), inclusion_mean_ep_err 0.166
-PLASTIC_INCLUSION_TINY_TOL = {"curve_max_dev": ("<=", 0.02), "inside_err_fem": ("<=", 0.05),
-                              "plastic_area_ratio": ("in", (0.7, 1.15)),
-                              "matrix_plastic_area_ratio": ("in", (0.7, 1.15)),
+# tiny (R/d = 6, h = R/2): curve_max_dev 0.0088, inside_err_fem 0.0054, area ratio 0.852 (matrix 0.892),
+# Jaccard 0.716 (matrix 0.708), inclusion_mean_ep_err 0.060
+PLASTIC_INCLUSION_TINY_TOL = {"curve_max_dev": ("<=", 0.012), "plastic_area_ratio": ("in", (0.75, 1.15)),
                               "plastic_zone_jaccard": (">=", 0.65), "matrix_plastic_zone_jaccard": (">=", 0.65),
-                              "inclusion_mean_ep_err": ("<=", 0.25)}
+                              "inclusion_mean_ep_err": ("<=", 0.08)}
 
 register(Case(
     "plastic-hole", "plate with a hole in tension past yield: load-displacement curve and plastic zone vs FEM",

@@ -147,11 +147,14 @@ def _flat(prefix, d):
 
 
 def region_radius(scene, region=0):
-    """Radius of a region's shape about the origin (largest vertex distance of a polygon, a circle's radius)."""
+    """Radius of a region's shape about the origin: a circle's radius, or a polygon's largest vertex
+    distance rounded to 9 significant digits (the shipped quarter polygon's vertices are written to
+    12 digits, so the unrounded value is 0.20000000000060697 m, and a spacing R / n built from it
+    would shift the lattice against the plate's edges)."""
     shape = scene.regions[region].shape
     if getattr(shape, "vertices", None) is not None:
         v = np.asarray(shape.vertices, float)
-        return float(np.max(np.hypot(v[:, 0], v[:, 1])))
+        return float(f"{np.max(np.hypot(v[:, 0], v[:, 1])):.9g}")
     return float(shape.radius)
 
 

@@ -194,12 +194,12 @@ def test_inclusion_reads_radius_and_load_from_scene():
     from scene import BoundaryCondition
 
     sc = C.inclusion_scene("tiny", "stiff")
-    assert R.region_radius(sc) == pytest.approx(0.2, rel=1e-12)
+    assert R.region_radius(sc) == 0.2 and sc.dem.spacing == 0.2 / 5          # not 0.20000000000060697
     assert R.load_values(sc, "traction")["tx"] == 100e6
     big = sc.with_(regions=(replace(sc.regions[0], shape=replace(sc.regions[0].shape, vertices=tuple(
         (1.5 * x, 1.5 * y) for x, y in sc.regions[0].shape.vertices))),),
         bcs=tuple(BoundaryCondition(b.part, b.kind, {"tx": 50e6}) if b.kind == "traction" else b for b in sc.bcs))
-    assert R.region_radius(big) == pytest.approx(0.3, rel=1e-12)
+    assert R.region_radius(big) == 0.3
     assert R.load_values(big, "traction")["tx"] == 50e6
     with pytest.raises(ValueError, match="no 'pressure' boundary condition"):
         R.load_values(sc, "pressure")
