@@ -31,9 +31,28 @@ import numpy as np
 
 from coupling import analytic, compare, fem_to_dem, intensity, polar, surface_layers
 
-from .registry import (CASES, EQ_TOL, K_LAYERS, SCENES, SIZES, TRANSITS, Case, _check, _fem_arrays,  # noqa: F401
-                       _flat, _size, get, inclusion_scene, load_values, phase, quasi_static, region_radius,
-                       register, run_dem, run_fem)
+from .registry import (  # noqa: F401
+    CASES,
+    EQ_TOL,
+    K_LAYERS,
+    SCENES,
+    SIZES,
+    TRANSITS,
+    Case,
+    _check,
+    _fem_arrays,
+    _flat,
+    _size,
+    get,
+    inclusion_scene,
+    load_values,
+    phase,
+    quasi_static,
+    region_radius,
+    register,
+    run_dem,
+    run_fem,
+)
 
 
 # ----------------------------------------------------------------------------- isotropy
@@ -482,7 +501,6 @@ register(Case("inclusion", "circular inclusion stiffer / softer than the matrix:
               INCLUSION_TINY_TOL))
 
 from . import cases_plastic  # noqa: E402, F401  (registers the plastic cases after the elastic ones)
-
 
 if __name__ == "__main__":   # python -m benchmarks.cases NAME [--full|--tiny]
     import json

@@ -14,7 +14,7 @@ import numpy as np
 
 from coupling.analytic import j2_path, von_mises
 
-from .registry import Case, SCENES, inclusion_scene, phase, region_radius, register
+from .registry import SCENES, Case, inclusion_scene, phase, region_radius, register
 
 
 def _periodic_path(mat, plane, kind, strain, factors, steps_per_segment, n_cells=6):

@@ -257,7 +257,7 @@ def _run_in(a, scene, out, t0) -> int:
         return EXIT_OK
     try:
         fem = importlib.import_module("fem")
-        run = getattr(fem, "run")
+        run = fem.run
     except (ImportError, AttributeError) as e:
         return _error(f"the FEM solver is not available (fem.run: {e})", EXIT_USAGE)
     FemError = getattr(fem, "FemError", None) or RuntimeError
@@ -302,7 +302,7 @@ def cmd_check(a) -> int:
     unloaded = check_supported(scene)  # SceneError (exit 2) for a rigid-body motion the loads drive
     g = scene.geometry
     x0, y0, x1, y1 = g.bbox
-    d = scene.dem.spacing or scene.length_scale / 40.0
+    d = scene.dem_spacing
     rows = [("scene", scene.name), ("geometry", f"{g.kind}, bbox [{x0:g}, {y0:g}] - [{x1:g}, {y1:g}] m, "
                                                 f"area {g.area:.6g} m^2"),
             ("parts", ", ".join(g.parts) or "(periodic cell)")]
@@ -327,7 +327,11 @@ def cmd_check(a) -> int:
     c_p = max(math.sqrt(m.p_wave_modulus(scene.physics.plane) / m.rho) for m in scene.materials)
     L = max(x1 - x0, y1 - y0)
     rows.append(("wave transits", f"{scene.loading.duration * c_p / L:.3g} over the loading (c_p {c_p:.4g} m/s)"))
+    from scene.support import warnings
+
     print(f"scene file {a.scene} is valid")
+    for w in warnings(scene):
+        print(f"warning: {w}")
     _table(rows)
     return EXIT_OK
 

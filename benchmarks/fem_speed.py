@@ -47,8 +47,7 @@ def scene_for(ndofs: float, plastic: bool):
 
 def bench(ndofs: float, solvers, repeat: int):
     from fem import linsolve
-    from fem.elastic import (build_problem, elastic_matrix, internal_forces, isotropic_stiffness,
-                             strain_qp)
+    from fem.elastic import build_problem, elastic_matrix, internal_forces, isotropic_stiffness, strain_qp
     from fem.mesh import build_mesh
     from fem.plasticity import State, make_law
 
@@ -66,19 +65,16 @@ def bench(ndofs: float, solvers, repeat: int):
     KII = K[I][:, I].tocsc()
     b = pb.f_ext[I]
     row["nnz"] = int(KII.nnz)
+    runs = {"superlu": lambda: linsolve.factorize(KII, "superlu")(b),     # MMD(A^T+A), symmetric mode
+            "superlu_colamd": lambda: spla.splu(KII, permc_spec="COLAMD").solve(b),
+            "spsolve": lambda: spla.spsolve(KII, b),
+            "cholmod": lambda: linsolve.factorize(KII, "cholmod")(b)}
     for name in solvers:
-        if name == "superlu":
-            fn = lambda: linsolve.factorize(KII, "superlu")(b)     # MMD(A^T+A), symmetric mode
-        elif name == "superlu_colamd":
-            fn = lambda: spla.splu(KII, permc_spec="COLAMD").solve(b)
-        elif name == "spsolve":
-            fn = lambda: spla.spsolve(KII, b)
-        elif name == "cholmod":
-            if "cholmod" not in linsolve.available():
-                continue
-            fn = lambda: linsolve.factorize(KII, "cholmod")(b)
-        else:
+        if name not in runs:
             raise SystemExit(f"unknown solver {name!r}")
+        if name == "cholmod" and "cholmod" not in linsolve.available():
+            continue
+        fn = runs[name]
         t, x = _timed(fn, repeat)
         row[f"solve_{name}_s"] = t
         row[f"residual_{name}"] = float(np.linalg.norm(KII @ x - b) / np.linalg.norm(b))
@@ -113,7 +109,8 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=1)
     a = ap.parse_args(argv)
     rows = [bench(n, a.solvers, a.repeat) for n in a.dofs]
-    cols = ["ndofs", "mesh_s", "assemble_setup_s", "assemble_s", "assemble_skfem_form_s"] + [c for c in rows[0] if c.startswith("solve_")] + \
+    cols = ["ndofs", "mesh_s", "assemble_setup_s", "assemble_s", "assemble_skfem_form_s"] + \
+           [c for c in rows[0] if c.startswith("solve_")] + \
            ["newton_strain_s", "newton_return_s", "newton_fint_s", "newton_tangent_s", "newton_solve_s",
             "newton_iteration_s"]
     print(" ".join(f"{c:>18s}" for c in cols))

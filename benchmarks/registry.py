@@ -131,15 +131,15 @@ def run_fem(scene):
 
 def _fem_arrays(res, prefix="fem"):
     """Straight-mesh vertices/triangles and the FEM stress there (for VTU and tripcolor)."""
-    m1 = res.problem.fmesh.mesh1
-    s = res.stress_at(m1.p.T)
+    p, t = res.triangulation()  # (the FemResult's public surface)
+    s = res.stress_at(p.T)
     bad = ~np.isfinite(s).all(axis=1)
     if bad.any():
         from scipy.spatial import cKDTree
 
-        _, nn = cKDTree(res.nodes).query(m1.p.T[bad])
+        _, nn = cKDTree(res.nodes).query(p.T[bad])
         s[bad] = res.stress[nn]
-    return {f"{prefix}_p": m1.p.T.copy(), f"{prefix}_t": m1.t.T.copy(), f"{prefix}_stress": s}
+    return {f"{prefix}_p": p.T.copy(), f"{prefix}_t": t.T.copy(), f"{prefix}_stress": s}
 
 
 def _flat(prefix, d):

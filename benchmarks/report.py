@@ -41,8 +41,9 @@ def _png(fig) -> bytes:
 
 
 def _intensity(s):
-    sxx, syy, sxy, szz = np.asarray(s).T
-    return np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy ** 2)
+    from scene.mechanics import von_mises
+
+    return von_mises(*np.asarray(s).T)
 
 
 # ----------------------------------------------------------------------------- per-case figures

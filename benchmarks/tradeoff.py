@@ -102,7 +102,8 @@ def cheapest(rows, target):
 def run_all(jobs, workers=2, scheduler=None, progress=print):
     rows = []
     if scheduler:
-        from dask.distributed import Client, as_completed as das_completed
+        from dask.distributed import Client
+        from dask.distributed import as_completed as das_completed
 
         client = Client(scheduler)
         client.run(_warm)

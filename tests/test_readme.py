@@ -24,7 +24,7 @@ MAX_LINES = 300
 # Subcommands the README documents that another branch adds (issue 11: `demfem bench`). The lead
 # removes a name from this set once its subcommand is merged; test_pending_subcommands_are_pending
 # fails as soon as a pending name exists in the parser, so the set cannot silently go stale.
-PENDING_SUBCOMMANDS = {"bench"}
+PENDING_SUBCOMMANDS = set()
 
 _HEADER = re.compile(r"^\s*(?:#\s*)?\[\[?\s*([A-Za-z_][\w.]*)\s*\]\]?\s*(?:#.*)?$")
 _DEFAULT = re.compile(r"^\s*#\s*([A-Za-z_]\w*)\s*=\s*(.+?)\s*$")
