@@ -12,24 +12,19 @@ from __future__ import annotations
 
 import math
 
+from scene.io import available_memory
+
 BYTES_PER_ELEMENT = 1.39 * 1024   # measured peak, plastic (elastic: 1.35 KiB)
 BASE_BYTES = 0.2 * 1024 ** 3      # interpreter, numpy, numba, compiled kernels
 
 
 def available_bytes():
-    """``MemAvailable`` of /proc/meminfo in bytes (None where it cannot be read)."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
+    """``MemAvailable`` in bytes (:func:`scene.io.available_memory`; None where unknown)."""
+    return available_memory()
 
 
 def spacing(scene) -> float:
-    return scene.dem.spacing or scene.length_scale / 40.0
+    return scene.dem_spacing
 
 
 def estimate_elements(scene) -> int:

@@ -13,6 +13,10 @@ from __future__ import annotations
 
 import math
 
+from scene.io import available_memory
+
+from .mesh import mesh_size
+
 TRI_PER_H2 = 3.66
 DOFS_PER_TRI = {1: 1.0, 2: 4.0}
 BASE_BYTES = 60 * 1024 ** 2
@@ -20,18 +24,8 @@ BYTES_PER_NLOGN = 0.31 * 1024
 
 
 def available_bytes():
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
-
-
-def mesh_size(scene) -> float:
-    return scene.fem.mesh_size if scene.fem.mesh_size > 0 else scene.length_scale / 20.0
+    """``MemAvailable`` in bytes (:func:`scene.io.available_memory`; None where unknown)."""
+    return available_memory()
 
 
 def estimate(scene) -> dict:

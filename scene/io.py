@@ -75,6 +75,19 @@ def atomic_write_text(path, text: str) -> Path:
     return atomic_write(path, lambda fh: fh.write(text), mode="w")
 
 
+def available_memory():
+    """``MemAvailable`` of /proc/meminfo in bytes (None where it cannot be read): what the memory
+    estimates of both solvers compare against."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
 def is_stale_temporary(name: str) -> bool:
     """Whether a file name is one that :func:`atomic_write` (or its predecessors) uses for a
     temporary file."""

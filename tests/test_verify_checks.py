@@ -102,7 +102,7 @@ class FakeSim:
     def __init__(self, u):
         self.u, self.dt, self.state, self.unbalanced_ratio = u, 1.0, type("S", (), {"t": 0.0})(), 1.0
 
-    def _extend_programme(self, t):
+    def extend_programme(self, t):
         pass
 
     def advance(self, n, stop_ratio=0.0):
