@@ -198,14 +198,20 @@ def assert_one_line_error(err, *needles):
 CLI_CASES = [c for c in CASES if c[0] not in ("rho_nan",)]  # TOML nan is fine too, but keep the set lean
 
 
-@pytest.mark.parametrize("edits, path, value", [c[1:] for c in CLI_CASES], ids=[c[0] for c in CLI_CASES])
-def test_cli_check(edits, path, value, tmp_path, capsys):
+def check_refuses(edits, path, value, tmp_path, capsys):
+    """``demfem check`` on the base scene with ``edits`` exits 2 with one error line naming ``path``
+    (and ``value``, when given)."""
     f = tmp_path / "s.toml"
     f.write_text(to_toml(edit(edits)))
     rc = cli.main(["check", str(f)])
     out, err = capsys.readouterr()
     assert rc == 2, (out, err)
     assert_one_line_error(err, path, *([value] if value else []))
+
+
+@pytest.mark.parametrize("edits, path, value", [c[1:] for c in CLI_CASES], ids=[c[0] for c in CLI_CASES])
+def test_cli_check(edits, path, value, tmp_path, capsys):
+    check_refuses(edits, path, value, tmp_path, capsys)
 
 
 def test_base_scene_is_valid(tmp_path, capsys):

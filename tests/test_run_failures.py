@@ -5,7 +5,6 @@ plastic-strain output and the progress bar."""
 import json
 import math
 
-import numba
 import numpy as np
 import pytest
 
@@ -50,14 +49,6 @@ def one_line(err, *needles):
     for n in needles:
         assert n in lines[0], err
     return lines[0]
-
-
-@pytest.fixture(scope="module", autouse=True)
-def one_thread():
-    old = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(old)
 
 
 # --------------------------------------------------------------------------- rigid-body modes

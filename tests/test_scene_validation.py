@@ -2,7 +2,7 @@
 tests/test_bad_input.py: the exception names the field path and the value; the CLI prints one
 ``error:`` line and exits 2."""
 import pytest
-from test_bad_input import BASE, assert_one_line_error, edit, to_toml
+from test_bad_input import BASE, assert_one_line_error, check_refuses, edit
 
 from benchmarks import cli
 from scene import SceneError, load_scene, scene_from_dict
@@ -41,12 +41,7 @@ def test_scene_from_dict(edits, path, value):
 
 @pytest.mark.parametrize("edits, path, value", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_cli_check(edits, path, value, tmp_path, capsys):
-    f = tmp_path / "s.toml"
-    f.write_text(to_toml(edit(edits)))
-    rc = cli.main(["check", str(f)])
-    out, err = capsys.readouterr()
-    assert rc == 2, (out, err)
-    assert_one_line_error(err, path, value)
+    check_refuses(edits, path, value, tmp_path, capsys)
 
 
 def test_fracture_false_and_no_key_are_valid():
