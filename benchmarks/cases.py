@@ -45,6 +45,7 @@ from .registry import (  # noqa: F401
     _size,
     get,
     inclusion_scene,
+    layer_metrics,
     load_values,
     phase,
     quasi_static,
@@ -295,10 +296,8 @@ def _lame(size, **over):
     metrics["interior.stt_l2"] = float(np.sqrt(np.sum(w[interior] * (stt - ett)[interior] ** 2)) / nrm)
     metrics["interior.stress_l2"] = metrics["dem_vs_exact.interior.tensor.l2"]
     # the surface-layer error (staircase surfaces, pressure on them): tensor error per layer
-    for k in range(4):
-        mk = layer == k
-        if mk.any():
-            metrics[f"layer{k}.tensor_l2"] = compare(s[mk], exact[mk], w[mk])["all.tensor.l2"]
+    metrics.update(layer_metrics(s, exact, w, layer))
+    metrics["whole.tensor_l2"] = compare(s, exact, w)["all.tensor.l2"]
     inner = surface_layers(sim.packing, surface=sim.packing.surface() & (r < a + 0.75 * sc.dem.spacing))
     for k in range(3):
         mk = (inner == k) & (layer == k)
@@ -397,6 +396,9 @@ def _kirsch(size, **over):
     metrics["hole_hoop_max"] = float(np.max(np.abs(stt - ftt)[near]) / np.max(np.abs(ftt[near])))
     interior = layer >= K_LAYERS
     metrics.update(_flat("dem_vs_fem", compare(s, f, w, interior)))
+    metrics.update(layer_metrics(s, f, w, layer))
+    metrics["hole_surface.hoop_over_fem"] = float(np.average(stt[hole_layer == 0], weights=w[hole_layer == 0])
+                                                  / np.average(ftt[hole_layer == 0], weights=w[hole_layer == 0]))
     xr = np.column_stack([x[:, 1], -x[:, 0]])          # Kirsch's x axis = the load axis (y here)
     ek = analytic.kirsch(xr, R, S, nu, sc.physics.plane)
     exact = np.column_stack([ek[:, 1], ek[:, 0], -ek[:, 2], ek[:, 3]])
@@ -464,6 +466,7 @@ def _inclusion(size):
         # pointwise spread inside
         metrics[f"{contrast}.inside_pointwise_l2"] = compare(s[inside], f[inside], w[inside])["all.tensor.l2"]
         metrics.update(_flat(f"{contrast}.dem_vs_fem", compare(s, f, w, layer >= K_LAYERS)))
+        metrics.update(layer_metrics(s, f, w, layer, prefix=f"{contrast}."))
         metrics[f"{contrast}.dem_wall_s"], metrics[f"{contrast}.fem_wall_s"] = t_dem, t_fem
         metrics[f"{contrast}.dem_elements"] = float(sim.n)
         metrics[f"{contrast}.dem_unbalanced_ratio"] = sim.unbalanced_ratio

@@ -111,6 +111,23 @@ def quasi_static(scene, transits=TRANSITS, tol=EQ_TOL, **dem):
     return scene.with_(loading=LoadingProgramme((0.0, T), (0.0, 1.0)), dem=settings)
 
 
+def layer_metrics(s, ref, w, layer, prefix="", kmax=3):
+    """Per surface layer k = 0..kmax (0: the surface, :func:`coupling.surface_layers`): the tensor
+    error of the DEM stress ``s`` against ``ref`` (weights ``w``) and the worst element's
+    relative error, as ``{prefix}layer{k}.tensor_l2`` and ``{prefix}layer{k}.worst``; the
+    surface is reported as prominently as the interior."""
+    from coupling import compare
+
+    out = {}
+    for k in range(kmax + 1):
+        mk = layer == k
+        if mk.any():
+            out[f"{prefix}layer{k}.tensor_l2"] = compare(s[mk], ref[mk], w[mk])["all.tensor.l2"]
+            scale = np.sqrt(np.max(np.sum(ref[mk, :3] ** 2, axis=1)))
+            out[f"{prefix}layer{k}.worst"] = float(np.max(np.linalg.norm((s - ref)[mk, :3], axis=1)) / scale)
+    return out
+
+
 def run_dem(scene):
     from dem.simulation import Simulation
 

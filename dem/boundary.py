@@ -4,9 +4,15 @@
   (:func:`dem.packing.part_elements`: surface elements within 0.6 d of the part curve, and on
   lattices those whose missing neighbour is cut off by the part);
 * ``traction``/``pressure`` become forces on the surface elements whose nearest boundary part is
-  this part: each element carries the traction times the boundary length it represents (its
-  share of the part's arclength, split half-way to the neighbouring surface elements) times the
-  thickness. Pressure acts along the inward normal of the part at the element's projection.
+  this part (with ``dem.surface = "closed"`` also on those :func:`dem.packing.part_elements` puts
+  on it: corner elements, nearest to the other part): each element carries the traction times the boundary length it
+  represents (its share of the part's arclength, split half-way to the neighbouring surface
+  elements) times the thickness. Pressure acts along the inward normal of the part at the
+  element's projection. (Measured, issue 12: loading the cells' open faces instead, ``-p A_e``
+  with :func:`dem.surface.closure`, makes a traction patch test on a square lattice exact, but
+  the DEM body is then the union of its lattice cells, which reach half a cell beyond the
+  geometry: the Lame cylinder's symmetry reactions grew by 3.9 % at d = a/10 and its layer-1
+  and layer-2 errors by a quarter, loads on the staircase teeth of the bore.)
 * ``macro_strain`` drives the periodic cell.
 """
 from __future__ import annotations
@@ -81,6 +87,8 @@ def build_boundary(scene, packing) -> BoundaryData:
         part = shape.parts[bc.part]
         if bc.kind in ("traction", "pressure"):
             el = np.flatnonzero(surface & (k_near == names.index(bc.part)) & (dist <= 1.0 * packing.d))
+            if scene.dem.surface == "closed":  # also the corner elements, nearest to the other part
+                el = np.union1d(el, parts[bc.part])
             if len(el) == 0:
                 raise SceneError(f"no DEM surface element lies on part {bc.part!r}: refine dem.spacing",
                                  f"bc[{k}].part")

@@ -7,8 +7,10 @@ from .state import BF_FX, BF_FY, BF_NX, BF_NY, BS_SIG, BS_TAU
 
 
 @njit(inline="always")
-def gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, plastic, Mi, mt, bst):
-    """Net bond force, moment and average stress (5) of element i: (Fx, Fy, M, sxx, syy, sxy).
+def gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, plastic, Mi, mt, bst):
+    """Net bond force, moment and the sums of (5) of element i: (Fx, Fy, M, Rxx, Ryy, Rxy) with
+    ``R = sum_j q n (x) f`` (``Rxy`` its symmetric part; the antisymmetric part is ``M / 2``).
+    :func:`average_stress` turns them into the element's average stress.
 
     The arrays of :class:`dem.model.Topology` and the bond and plastic state come one by one
     (inside a parallel region numba takes no bundle of arrays; see :mod:`dem.kernels`).
@@ -60,5 +62,31 @@ def gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, plastic, Mi, mt, bs
         sxx += ex * qfx
         syy += ey * qfy
         sxy += 0.5 * (ex * qfy + ey * qfx)
-    vi = Vinv[i]
-    return Fx, Fy, M, sxx * vi, syy * vi, sxy * vi
+    return Fx, Fy, M, sxx, syy, sxy
+
+
+@njit(inline="always")
+def average_stress(i, r, fax, fay, fixm, Vinv, cslot, tinv, qn):
+    """Average stress (sxx, syy, sxy) of element i from its gathered sums ``r`` = (Fx, Fy, M,
+    Rxx, Ryy, Rxy) of :func:`gather`: (5), ``R / V``, on a closed cell; on a cell that its bonds
+    do not close (``cslot[i] >= 0``, :mod:`dem.surface`) the least-squares stress
+    ``sym(T^-1 (R + q_e n_e (x) F_e))`` with F_e the force on its external face: the applied
+    force (``fax``, ``fay``) on free components and, on prescribed ones (``fixm`` bits 1, 2), the
+    support reaction, so that the face carries minus the bond force sum there."""
+    Fx, Fy, M, rxx, ryy, rxy = r
+    c = cslot[i]
+    if c < 0:
+        vi = Vinv[i]
+        return rxx * vi, ryy * vi, rxy * vi
+    fx = -Fx if fixm & 1 else fax
+    fy = -Fy if fixm & 2 else fay
+    qx = qn[c, 0]
+    qy = qn[c, 1]
+    Rxx = rxx + qx * fx
+    Ryy = ryy + qy * fy
+    Rxy = rxy + 0.5 * M + qx * fy
+    Ryx = rxy - 0.5 * M + qy * fx
+    a = tinv[c, 0]
+    b = tinv[c, 1]
+    e = tinv[c, 2]
+    return a * Rxx + e * Ryx, e * Rxy + b * Ryy, 0.5 * (a * Rxy + e * Ryy + e * Rxx + b * Ryx)

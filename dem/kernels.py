@@ -63,7 +63,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from .gather import gather
+from .gather import average_stress, gather
 from .jit import njit, prange
 from .model import AF_SIGN, AF_W, AF_WNB, BC_A, BC_CI, BC_CJ, BC_QI, BC_QJ, BC_ST
 from .plastic import trial, trial_stress
@@ -141,21 +141,51 @@ def _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf):
     return acc
 
 
+@njit(inline="always")
+def _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf):
+    """The volumetric term of element e whose cell its bonds do not close (:mod:`dem.surface`;
+    its weights in ``adj_f`` are zero): ``sum_k adj_t[k] . (n . du, t . du)``, du = du_nb - du_e,
+    n the bond normal, t = (-ny, nx)."""
+    acc = 0.0
+    e = np.uint64(e)
+    uxi = kin[e, K_DUX]
+    uyi = kin[e, K_DUY]
+    for ks in range(adj_ptr[e], adj_ptr[e + np.uint64(1)]):
+        k = np.uint64(ks)
+        j = np.uint64(adj_nb[k])
+        ux = kin[j, K_DUX] - uxi
+        uy = kin[j, K_DUY] - uyi
+        if periodic:
+            ux += dH[0, 0] * adj_o[k, 0] + dH[0, 1] * adj_o[k, 1]
+            uy += dH[1, 0] * adj_o[k, 0] + dH[1, 1] * adj_o[k, 1]
+        b = np.uint64(adj_b[k])
+        nx = bf[b, BF_NX]
+        ny = bf[b, BF_NY]
+        acc += adj_t[k, 0] * (nx * ux + ny * uy) + adj_t[k, 1] * (nx * uy - ny * ux)
+    return acc
+
+
 @njit(parallel=True)
-def volumetric(kin, topo, dH, periodic, bf, dm):
+def volumetric(kin, topo, clist, dH, periodic, bf, dm):
     """dm_i = K_eff,i dtheta_i with dtheta_i = (1/V_i) sum_j q_ij S_ij dr_ij / r0_ij.
 
     ``dr_ij`` is this step's relative displacement increment projected on the bond normal of
     the last bonds pass (``bf[b, BF_NX:BF_NY + 1]``, times the entry's sign ``adj_f[k, AF_SIGN]``):
     exact to first order in the increment, no square root. ``adj_f[k, AF_W]`` holds
-    K_eff,i q_ij S_ij / (V_i r0_ij); ``adj_o`` the signed periodic image of the neighbour."""
+    K_eff,i q_ij S_ij / (V_i r0_ij) (on cells their bonds do not close, ``clist``, the normal
+    part of the least-squares weight, and :func:`_vol_t` adds the tangential part,
+    :mod:`dem.surface`); ``adj_o`` the signed periodic image of the neighbour."""
     adj_ptr = topo.adj_ptr
     adj_b = topo.adj_b
     adj_nb = topo.adj_nb
     adj_f = topo.adj_f
     adj_o = topo.adj_o
+    adj_t = topo.adj_t
     for i in prange(kin.shape[0]):
         dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
+    for c in prange(clist.shape[0]):
+        e = clist[c]
+        dm[e] += _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf)
 
 
 @njit(inline="always")
@@ -237,16 +267,24 @@ def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work):
 
 @njit(inline="always")
 def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask, A,
-             kin, vel, s, f, szz_pl, Mi, mt, bst, sc):
+             kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, tb, sc):
     """Gather, stresses and the leapfrog update of element i (see ``elements``; ``sc`` = (load
     factor, dt, local and viscous damping, runaway step, lagged, affine, plastic correction,
     diagnostics), scalars); returns (bad, |F|_1 over free DOFs, kinetic energy, volume-weighted
     stresses xx, yy, xy, zz). Plain arrays, no bundles: see the module docstring (and at most 30
     arguments: CPython passes more as ``*args``, which numba cannot inline)."""
     load, dt, damp_local, damp_visc, max_step, lagged, affine, plastic, diag = sc
-    Fx, Fy, M, sxx, syy, sxy = gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, plastic, Mi, mt, bst)
-    Fx += fext[i, 0] * load
-    Fy += fext[i, 1] * load
+    r = gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, plastic, Mi, mt, bst)
+    fax = fext[i, 0] * load
+    fay = fext[i, 1] * load
+    fixm = fixmask[i]
+    sxx, syy, sxy = average_stress(i, r, fax, fay, fixm, Vinv, cslot, tinv, qn)
+    Fx = r[0] + fax
+    Fy = r[1] + fay
+    M = r[2]
+    c = cslot[i]
+    if c >= 0:  # the moment the open faces would exert in the element's stress (dem.surface)
+        M -= (tb[c, 0] - tb[c, 1]) * sxy + tb[c, 2] * (syy - sxx)
     vi = Vinv[i]
     # out-of-plane stress (15): plane strain d szz = nu (d sxx + d syy) (of the corrected stress
     # in plastic scenes); plane stress szz = 0; a yielding element: the returned value of (22)
@@ -262,7 +300,6 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
     s[i, S_YY] = syy
     s[i, S_XY] = sxy
     s[i, S_ZZ] = szz
-    fixm = fixmask[i]
     vx = vel[i, V_X]
     vy = vel[i, V_Y]
     wi = vel[i, V_W]
@@ -350,6 +387,10 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
     bcon = topo.bcon
     Vinv = el.Vinv
     nuzz = el.nuzz
+    cslot = el.cslot
+    tinv = el.tinv
+    qn = el.qn
+    tb = el.tb
     inv_m = el.inv_m
     inv_J = el.inv_J
     fext = loads.fext
@@ -385,7 +426,7 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
                 i = np.uint64(ie)  # (unsigned: no wraparound code)
                 sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag)
                 r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J,
-                             fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, sc)
+                             fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, tb, sc)
                 nbad, unbal, ekin = nbad + r[0], unbal + r[1], ekin + r[2]
                 vsxx, vsyy, vsxy, vszz = vsxx + r[3], vsyy + r[4], vsxy + r[5], vszz + r[6]
                 if incr:
@@ -426,7 +467,7 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
         i = np.uint64(ie)
         sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag)
         r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask,
-                     A, kin, vel, s, f, szz_pl, Mi, mt, bst, sc)
+                     A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, tb, sc)
         bad += r[0]
         unbal += r[1]
         ekin += r[2]
@@ -608,10 +649,17 @@ def _trial_of(e, ax, ay, axy, acc, tp):
     (before the 1/V: the i-end sums ``ax, ay, axy`` plus ``acc[e]``, which is zeroed for the
     next step); returns 1 if it yields. ``tp``: the arrays of the return map (a plain tuple
     built outside the parallel region, as :func:`bonds_serial` does)."""
-    Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg = tp
+    (Vinv, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg, cslot, tinv, qn, load,
+     fext, fixmask, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, bst) = tp
     vi = Vinv[e]
-    trial_stress(e, (acc[e, 0] + ax) * vi, (acc[e, 1] + ay) * vi, (acc[e, 2] + axy) * vi, nuzz, s, mat_id, hcode,
-                 hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
+    sxx = (acc[e, 0] + ax) * vi
+    syy = (acc[e, 1] + ay) * vi
+    sxy = (acc[e, 2] + axy) * vi
+    if cslot[e] >= 0:  # a cell its bonds do not close (dem.surface): gathered again, with its face
+        r = gather(e, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, False, Mi, Mi, bst)
+        sxx, syy, sxy = average_stress(e, r, fext[e, 0] * load, fext[e, 1] * load, fixmask[e], Vinv, cslot, tinv,
+                                       qn)
+    trial_stress(e, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
     acc[e, 0] = 0.0
     acc[e, 1] = 0.0
     acc[e, 2] = 0.0
@@ -688,13 +736,21 @@ def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
     adj_nb = topo.adj_nb
     adj_f = topo.adj_f
     adj_o = topo.adj_o
+    adj_t = topo.adj_t
+    clist = el.clist
+    stable = sw.many_body and not sw.lagged
     tp = (el.Vinv, el.nuzz, mo.s, mat.mat_id, mat.hcode, mat.hpar, mat.G3, mat.Ey, sw.pstress, pl.ep, pl.Mi, pl.mt,
-          pl.sint_tr, pl.szz_pl, marg)
+          pl.sint_tr, pl.szz_pl, marg, el.cslot, el.tinv, el.qn, cell[3], cell[4], cell[5], adj_ptr, adj_b, adj_f,
+          adj_nb, bcon, bf, bs.bst)
     res = np.zeros(3)
     for _c in prange(1):
         if gather_dm:
             for i in range(kin.shape[0]):
                 dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
+        if stable:  # the tangential share of the cells their bonds do not close (dem.surface)
+            for c in range(clist.shape[0]):
+                e = clist[c]
+                dm[e] += _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf)
         if periodic or track_work:
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work,
                                      full, acc, tp)
@@ -764,14 +820,15 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
             full, smax = _skip_step(armed, smax, umax, tmax, gsum, kap, mat.kmax, bs.bst)
         if serial:
             flags = (stable and step == 0 and not sw.dm_ready, full)
-            wk, fsum, ny = bonds_serial(flags, sw, (H, dH, par.shear_scale), topo, el, mat, mo, dm, bs, pl, acc, marg)
+            wk, fsum, ny = bonds_serial(flags, sw, (H, dH, par.shear_scale, f_now, loads.fext, loads.fixmask), topo, el,
+                                        mat, mo, dm, bs, pl, acc, marg)
         else:
             if stable:
-                volumetric(mo.kin, topo, dH, sw.periodic, bs.bf, dm)
+                volumetric(mo.kin, topo, el.clist, dH, sw.periodic, bs.bf, dm)
             wk, fsum = bonds(mo.kin, topo, H, dH, sw.periodic, dm, par.shear_scale, bs, sw.track_work)
             ny = 0
             if full:
-                ny = trial(topo, el, mat, sw.pstress, mo.s, bs, pl, marg)
+                ny = trial(topo, el, mat, sw.pstress, mo.s, bs, pl, marg, loads, f_now)
         work += wk
         if full:
             ntrial += 1

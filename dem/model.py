@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .packing import Packing
+from .surface import build_surface
 
 # bcon[b]: 1/(q_i hG_i + q_j hG_j), q_i cG_i, q_j cG_j, q_i, q_j, S_t
 BC_A, BC_CI, BC_CJ, BC_QI, BC_QJ, BC_ST = 0, 1, 2, 3, 4, 5
@@ -35,9 +36,11 @@ AF_SIGN, AF_Q, AF_W, AF_WNB = 0, 1, 2, 3
 
 #: bonds, their constants and the element -> bond adjacency (see :class:`Model`)
 Topology = namedtuple("Topology", ["bi", "bj", "sh", "bcon", "adj_ptr", "adj_b", "adj_nb", "adj_f", "adj_o",
-                                   "bond_ptr", "adj_mid"])
-#: per-element constants
-Elements = namedtuple("Elements", ["Vinv", "inv_m", "inv_J", "nuzz"])
+                                   "bond_ptr", "adj_mid", "adj_t"])
+#: per-element constants, and the surface correction (:mod:`dem.surface`): per element the row of
+#: its correction (-1: a closed cell), the corrected elements, their inverse [xx, yy, xy] of T and
+#: the external face's lever vector q_e n_e, and T_i [xx, yy, xy] of the bonded faces
+Elements = namedtuple("Elements", ["Vinv", "inv_m", "inv_J", "nuzz", "cslot", "clist", "tinv", "qn", "tb"])
 #: material tables of the plasticity passes: per-element material, hardening codes and
 #: parameters per material (:func:`dem.plastic.hardening_tables`), per-element 3G and
 #: E / (3 (1 - nu)), and the trial-skipping constants (:func:`dem.plastic.skip_bounds`; empty
@@ -96,6 +99,11 @@ class Model:
                               #         q of the element, Keff q S_t / (V r0) (volumetric weight, Pa/m^2),
                               #         the same weight of the neighbour (the bond seen from it)
     adj_o: np.ndarray         # (2B, 2) signed periodic image of the neighbour
+    adj_t: np.ndarray         # (2B, 2) volumetric weights of the cells their bonds do not close
+                              #       (dem.surface; zero on closed cells, whose weights are in adj_f):
+                              #       dtheta gains adj_t[k] . (n . (du_nb - du), t . (du_nb - du)),
+                              #       n the bond normal, t = (-ny, nx)
+    surface: object           # dem.surface.Surface (the correction of cells that bonds do not close)
     periodic: bool
     L0: np.ndarray            # (2, 2) periodic cell matrix (identity if not periodic)
     materials: tuple
@@ -106,8 +114,9 @@ class Model:
     def __post_init__(self):
         p = self.packing
         self.topo = Topology(p.bi, p.bj, self.sh, self.bcon, self.adj_ptr, self.adj_b, self.adj_nb, self.adj_f,
-                             self.adj_o, self.bond_ptr, self.adj_mid)
-        self.elem = Elements(self.Vinv, self.inv_m, self.inv_J, self.nuzz)
+                             self.adj_o, self.bond_ptr, self.adj_mid, self.adj_t)
+        sf = self.surface
+        self.elem = Elements(self.Vinv, self.inv_m, self.inv_J, self.nuzz, sf.cslot, sf.clist, sf.tinv, sf.qn, sf.tb)
 
     def material_tables(self, plastic: bool, skip: bool = True) -> Material:
         """The :class:`Material` bundle: hardening tables of the materials, per-element 3G and
@@ -238,8 +247,23 @@ def build_model(scene, packing: Packing) -> Model:
     adj_q = np.concatenate([qi, qj])[order]
     adj_o = np.concatenate([sh, -sh])[order]
     owner_s = owner[order]
-    r0 = np.linalg.norm(packing.bond_vectors(), axis=1)
-    adj_wk = Keff[owner_s] * adj_q * St[adj_b] / (V[owner_s] * r0[adj_b])
+    bvec = packing.bond_vectors()
+    r0 = np.linalg.norm(bvec, axis=1)
+    # volumetric weights Keff (q S / r) T^-1 n_dir (dem.surface: T^-1 = I / V on closed cells),
+    # split into the normal part (along the direction to the neighbour) and the tangential part
+    # (along t = (-ny, nx) of the bond normal n from its i to its j)
+    surface, tg = build_surface(packing, t, V, enabled=many_body and dem.surface == "closed")
+    nb_ = bvec[adj_b] / r0[adj_b, None]
+    ndir = adj_sg[:, None] * nb_
+    tgo = tg[owner_s]
+    wv = (Keff[owner_s] * adj_q * St[adj_b] / r0[adj_b])[:, None] * np.column_stack(
+        [tgo[:, 0] * ndir[:, 0] + tgo[:, 2] * ndir[:, 1], tgo[:, 2] * ndir[:, 0] + tgo[:, 1] * ndir[:, 1]])
+    adj_wk = np.sum(wv * ndir, axis=1)
+    # cells their bonds do not close: both parts in double precision in adj_t (their weights can be
+    # large and of both signs), none in adj_f
+    open_ = surface.cslot[owner_s] >= 0
+    adj_t = np.column_stack([adj_wk * adj_sg, wv[:, 1] * nb_[:, 0] - wv[:, 0] * nb_[:, 1]]) * open_[:, None]
+    adj_wk = np.where(open_, 0.0, adj_wk)
     slot = np.empty((nb, 2), dtype=np.int64)
     slot[adj_b, (adj_sg < 0).astype(np.int64)] = np.arange(2 * nb)
     rev = np.where(adj_sg > 0, slot[adj_b, 1], slot[adj_b, 0])
@@ -260,6 +284,6 @@ def build_model(scene, packing: Packing) -> Model:
     model = Model(packing, t, phys.plane, many_body, dem.mean_stress == "lagged", ids.astype(np.int32),
                  V, 1.0 / V, 1.0 / mass, 1.0 / J, c_(hG), c_(cG), c_(Keff), c_(nuzz), float(shear_scale),
                  c_(bcon), c_(sh), adj_ptr, adj_b, adj_nb, bond_ptr, adj_mid, c_(adj_f),
-                 c_(adj_o), periodic, L0, mats)
+                 c_(adj_o), c_(adj_t), surface, periodic, L0, mats)
     model.tables = model.material_tables(scene.plastic)
     return model

@@ -45,7 +45,7 @@ import numpy as np
 
 from scene.material import HARDENING_LINEAR, HARDENING_POWER, HARDENING_VOCE
 
-from .gather import gather
+from .gather import average_stress, gather
 from .jit import njit, prange
 from .model import AF_W
 from .state import S_XX, S_YY, S_ZZ
@@ -267,12 +267,19 @@ def trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress
 
 
 @njit(parallel=True)
-def trial(topo, el, mat, pstress, s, bs, pl, marg):
+def trial(topo, el, mat, pstress, s, bs, pl, marg, loads, load):
     """The trial pass: the trial average stress of every element, gathered from the trial bond
-    forces ``bs.bf``, and its return map (:func:`trial_stress`; ``marg``: margins, or empty).
-    Returns how many elements yield."""
+    forces ``bs.bf`` (:func:`dem.gather.average_stress`: with the applied force ``loads.fext``
+    times the load factor ``load`` and the reactions on the external faces of surface elements),
+    and its return map (:func:`trial_stress`; ``marg``: margins, or empty). Returns how many
+    elements yield."""
     ny = 0
     Vinv = el.Vinv
+    cslot = el.cslot
+    tinv = el.tinv
+    qn = el.qn
+    fext = loads.fext
+    fixmask = loads.fixmask
     nuzz = el.nuzz
     adj_ptr = topo.adj_ptr
     adj_b = topo.adj_b
@@ -292,7 +299,8 @@ def trial(topo, el, mat, pstress, s, bs, pl, marg):
     sint_tr = pl.sint_tr
     szz_pl = pl.szz_pl
     for i in prange(Vinv.shape[0]):
-        _, _, _, sxx, syy, sxy = gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, False, Mi, mt, bst)
+        r = gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, False, Mi, mt, bst)
+        sxx, syy, sxy = average_stress(i, r, fext[i, 0] * load, fext[i, 1] * load, fixmask[i], Vinv, cslot, tinv, qn)
         trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl,
                      marg)
         if Mi[i] < 1.0:

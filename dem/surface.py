@@ -1,0 +1,119 @@
+"""Elements whose bonded faces do not close their cell: the surface layer (and, on random
+packings, cells whose face centroids are off the centre lines).
+
+Formula (5) of the seed paper, ``V sigma = sum_j q n (x) f``, and the volumetric strain
+``dtheta = (1/V) sum_j q S dr / r`` rest on the identity ``sum_j q S n (x) n = V I``, true for the
+closed Voronoi cells of hex and square lattices. A surface element's bonded faces do not close its
+cell: its missing faces are the body's surface, so (5) loses the traction there (a pressure, a
+support reaction) and the volumetric term misses those faces' share of the strain. On the bore of
+the Lame cylinder the surface elements carried sigma_rr = 0.47 of -p (layer-0 tensor error 46 %).
+
+Every element i with ``T_i = sum_(bonded j) q S n (x) n`` (thickness included) not equal to
+``V_i I`` gets, built once from the packing's geometry:
+
+* its **external face**, the closure of its cell: the area vector ``A_e = -sum_j S n`` (outward;
+  the sum of the missing faces' area vectors, closed form on lattices and the clipped Voronoi
+  boundary on random packings), at a lever ``q_e`` along ``n_e = A_e / |A_e|`` chosen so that
+  ``tr(T_i + q_e |A_e| n_e (x) n_e) = 2 V_i`` (the trace a closed cell has);
+* the **least-squares average stress**: with ``R = sum_j q n (x) f + q_e n_e (x) F_e`` (F_e the
+  external force on the face: the applied traction or pressure force of the element plus, on its
+  prescribed components, the support reaction) and ``T = T_i + q_e |A_e| n_e (x) n_e``, the stress is
+  ``sym(T^-1 R)``: the stress tensor that fits the tractions of all faces in the weighted
+  least-squares sense. Where ``T = V I`` it is (5). Any homogeneous stress whose bonds and face
+  carry ``sigma n`` is returned exactly, whatever the cell;
+* the **least-squares volumetric strain**: the displacement gradient ``G = (sum_j (q S / r) du (x) n)
+  T_i^-1`` is exact for every affine field, so ``dtheta = tr G = sum_j (q S / r) du . (T_i^-1 n)``:
+  a normal weight ``(q S / r) n . T_i^-1 n`` (it replaces ``q S / (V r)``) and a tangential weight
+  ``(q S / r) t . T_i^-1 n``. Where ``T_i`` is close to singular (an element whose bonds are nearly
+  collinear) the external face is taken into ``T`` as well (the missing direction is then assumed
+  unstrained).
+
+* the **moment of the open faces**: in a homogeneous stress sigma the bonds of such a cell exert the
+  moment ``(T_i sigma)_xy - (T_i sigma)_yx`` (the faces that close the cell would balance it), so
+  the element's moment gains minus that, with sigma its own average stress. Without it a
+  surface element turns under a shear stress (and a random packing's cells, whose face centroids
+  are off the centre lines, under any deviatoric one).
+
+So a homogeneous strain is an exact equilibrium of a finite body, surface elements included
+(tests/test_dem_surface.py).
+"""
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+
+#: the kernels' bundle: per element the row of its correction (-1: none), the corrected
+#: elements, per corrected element the symmetric inverse [xx, yy, xy] of T (1/m^3) and the
+#: external face's lever vector q_e n_e (m)
+Surface = namedtuple("Surface", ["cslot", "clist", "tinv", "qn", "tb"])
+
+#: relative size of T_i - V I above which an element is corrected (round-off on closed cells
+#: stays below 1e-12)
+CLOSED_RTOL = 1e-9
+#: smallest eigenvalue of T_i / V below which the volumetric gradient also uses the face
+SINGULAR = 0.05
+
+
+def _sym_inv(T):
+    """Inverses [xx, yy, xy] of symmetric 2x2 matrices (k, 2, 2)."""
+    det = T[:, 0, 0] * T[:, 1, 1] - T[:, 0, 1] * T[:, 1, 0]
+    return np.column_stack([T[:, 1, 1] / det, T[:, 0, 0] / det, -0.5 * (T[:, 0, 1] + T[:, 1, 0]) / det])
+
+
+def closure(packing, thickness):
+    """Per element: ``T_i = sum_j q S n (x) n`` (N, 2, 2) and the area vector of the missing faces
+    ``A_e = -sum_j S n`` (N, 2), thickness included."""
+    p = packing
+    dx = p.bond_vectors()
+    n_ = dx / np.linalg.norm(dx, axis=1)[:, None]
+    # (q and S t rounded as the kernels hold them, single precision: T then matches their sums)
+    St = (p.S * thickness).astype(np.float32).astype(np.float64)
+    qi = p.qi.astype(np.float32).astype(np.float64)
+    qj = p.qj.astype(np.float32).astype(np.float64)
+    T = np.zeros((p.n, 2, 2))
+    A = np.zeros((p.n, 2))
+    nn = n_[:, :, None] * n_[:, None, :]
+    np.add.at(T, p.bi, (qi * St)[:, None, None] * nn)
+    np.add.at(T, p.bj, (qj * St)[:, None, None] * nn)
+    np.add.at(A, p.bi, -St[:, None] * n_)
+    np.add.at(A, p.bj, St[:, None] * n_)
+    return T, A
+
+
+def build_surface(packing, thickness, V, enabled=True):
+    """The :class:`Surface` bundle and the volumetric-weight matrices of the corrected elements:
+    ``(surface, Tg_inv)`` with ``Tg_inv`` (N, 3) the inverse used by the volumetric gradient
+    (``V^-1 I`` where the cell is closed). ``enabled`` false (``dem.surface = "bonded"``, the
+    paper's formulas): no element is corrected."""
+    n = packing.n
+    if not enabled:
+        tg = np.tile(np.array([1.0, 1.0, 0.0]), (n, 1)) / V[:, None]
+        z = np.zeros((0, 3))
+        return Surface(np.full(n, -1, np.int32), np.zeros(0, np.int32), z, np.zeros((0, 2)), z.copy()), tg
+    T, A = closure(packing, thickness)
+    Tn = T / V[:, None, None]
+    dev = np.abs(Tn - np.eye(2)).max(axis=(1, 2))
+    corr = dev > CLOSED_RTOL
+    clist = np.flatnonzero(corr).astype(np.int32)
+    cslot = np.full(n, -1, np.int32)
+    cslot[clist] = np.arange(len(clist), dtype=np.int32)
+    Ae = A[clist]
+    La = np.linalg.norm(Ae, axis=1)
+    La[La <= 1e-8 * np.sqrt(V[clist] * thickness)] = 0.0  # a closed cell (periodic, random interior)
+    ne = np.divide(Ae, La[:, None], out=np.zeros_like(Ae), where=La[:, None] > 0)
+    Tc = T[clist]
+    tr = Tc[:, 0, 0] + Tc[:, 1, 1]
+    qe = np.divide(np.maximum(2.0 * V[clist] - tr, 0.0), La, out=np.zeros_like(La), where=La > 0)
+    Te = Tc + (qe * La)[:, None, None] * ne[:, :, None] * ne[:, None, :]
+    tinv = _sym_inv(Te)
+    Tg = Tc.copy()
+    eig = np.linalg.eigvalsh(Tc / V[clist, None, None])[:, 0]
+    weak = eig < SINGULAR
+    Tg[weak] = Te[weak]
+    tg = np.tile(np.array([1.0, 1.0, 0.0]), (n, 1)) / V[:, None]
+    tg[clist] = _sym_inv(Tg)
+    tb = np.column_stack([Tc[:, 0, 0], Tc[:, 1, 1], 0.5 * (Tc[:, 0, 1] + Tc[:, 1, 0])])
+    surf = Surface(cslot, clist, np.ascontiguousarray(tinv), np.ascontiguousarray(qe[:, None] * ne),
+                   np.ascontiguousarray(tb))
+    return surf, tg
