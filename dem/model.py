@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .packing import Packing
-from .surface import build_surface
+from .surface import build_surface, volumetric_amplification
 
 # bcon[b]: 1/(q_i hG_i + q_j hG_j), q_i cG_i, q_j cG_j, q_i, q_j, S_t
 BC_A, BC_CI, BC_CJ, BC_QI, BC_QJ, BC_ST = 0, 1, 2, 3, 4, 5
@@ -104,6 +104,7 @@ class Model:
                               #       dtheta gains adj_t[k] . (n . (du_nb - du), t . (du_nb - du)),
                               #       n the bond normal, t = (-ny, nx)
     surface: object           # dem.surface.Surface (the correction of cells that bonds do not close)
+    vol_amp: np.ndarray       # (N,) dem.surface.volumetric_amplification (1: closed cells, "bonded")
     periodic: bool
     L0: np.ndarray            # (2, 2) periodic cell matrix (identity if not periodic)
     materials: tuple
@@ -147,6 +148,14 @@ class Model:
         En = 1.0 / self.hG
         a = self.shear_scale
         return np.sqrt(En * (3 + a) / 4 / rho), np.sqrt(En * (1 + a) / 4 / rho)
+
+    def _closed_cp(self, cp):
+        """P-wave speeds with the volumetric part of the modulus scaled by sqrt(vol_amp): the
+        least-squares volumetric weights of ``dem.surface = "closed"`` stiffen the cells their
+        bonds do not close (measured, tests/test_dem_stability.py: hex, nu = 0.499, plane strain,
+        0.673 of the step without them; random 0.914)."""
+        rho = np.array([m.rho for m in self.materials])[self.mat_id]
+        return np.sqrt(cp ** 2 + (np.sqrt(self.vol_amp) - 1.0) * self.Keff / rho)
 
     def critical_dt(self, damping_local: float = 0.0) -> float:
         """Critical time step estimate of the leapfrog integrator with element rotations
@@ -197,6 +206,8 @@ class Model:
         cpb = np.maximum(cp[p.bi], cp[p.bj])
         csb = np.maximum(cs[p.bi], cs[p.bj])
         if self.many_body and not self.lagged:
+            if np.any(self.vol_amp > 1.0):  # dem.surface = "closed": the amplified volumetric term
+                cpb = np.maximum(*(self._closed_cp(cp)[idx] for idx in (p.bi, p.bj)))
             r = np.sqrt(p.d[p.bi] * p.d[p.bj])
             c_p = 1.5 if p.kind == "hex" else 1.25  # the P-wave constant: hex lattices, all others
             dt = ((0.35 * r / csb) ** -6 + (c_p * r / cpb) ** -6) ** (-1.0 / 6.0)
@@ -284,6 +295,6 @@ def build_model(scene, packing: Packing) -> Model:
     model = Model(packing, t, phys.plane, many_body, dem.mean_stress == "lagged", ids.astype(np.int32),
                  V, 1.0 / V, 1.0 / mass, 1.0 / J, c_(hG), c_(cG), c_(Keff), c_(nuzz), float(shear_scale),
                  c_(bcon), c_(sh), adj_ptr, adj_b, adj_nb, bond_ptr, adj_mid, c_(adj_f),
-                 c_(adj_o), c_(adj_t), surface, periodic, L0, mats)
+                 c_(adj_o), c_(adj_t), surface, volumetric_amplification(surface, tg, V), periodic, L0, mats)
     model.tables = model.material_tables(scene.plastic)
     return model

@@ -48,9 +48,23 @@ import numpy as np
 #: external face's lever vector q_e n_e (m)
 Surface = namedtuple("Surface", ["cslot", "clist", "tinv", "qn", "tb"])
 
+
+def volumetric_amplification(surface, tg, V):
+    """Per element ``V lambda_max(Tg^-1)`` (1 on closed cells): how much the least-squares
+    volumetric weights amplify the element's response to its neighbours' motion (hex corner
+    cells 6, edge cells 2). :meth:`dem.model.Model.critical_dt` uses it."""
+    amp = np.ones(len(V))
+    c = surface.clist
+    if len(c):
+        a, b, e = tg[c, 0], tg[c, 1], tg[c, 2]
+        amp[c] = np.maximum(1.0, V[c] * (0.5 * (a + b) + np.sqrt(0.25 * (a - b) ** 2 + e * e)))
+    return amp
+
 #: relative size of T_i - V I above which an element is corrected (round-off on closed cells
 #: stays below 1e-12)
 CLOSED_RTOL = 1e-9
+#: the external face's lever as a fraction of the closed-cell trace rule (see the module docstring)
+QE_SCALE = 1.0
 #: smallest eigenvalue of T_i / V below which the volumetric gradient also uses the face
 SINGULAR = 0.05
 
@@ -104,7 +118,7 @@ def build_surface(packing, thickness, V, enabled=True):
     ne = np.divide(Ae, La[:, None], out=np.zeros_like(Ae), where=La[:, None] > 0)
     Tc = T[clist]
     tr = Tc[:, 0, 0] + Tc[:, 1, 1]
-    qe = np.divide(np.maximum(2.0 * V[clist] - tr, 0.0), La, out=np.zeros_like(La), where=La > 0)
+    qe = QE_SCALE * np.divide(np.maximum(2.0 * V[clist] - tr, 0.0), La, out=np.zeros_like(La), where=La > 0)
     Te = Tc + (qe * La)[:, None, None] * ne[:, :, None] * ne[:, None, :]
     tinv = _sym_inv(Te)
     Tg = Tc.copy()

@@ -32,10 +32,10 @@ ACROSS = {"hex": 8, "square": 8, "random": 10}  # elements across the 1 m square
 TABLE = []  # (packing, nu, plane, alpha, n, measured lo, hi, estimate, r/c_s of the estimate's r)
 
 
-def stability_scene(kind, nu, plane, alpha):
+def stability_scene(kind, nu, plane, alpha, surface="bonded"):
     m = material("m", rho=2000.0, E=1e9, nu=nu)
     dem = DemSettings(packing=kind, spacing=1.0 / ACROSS[kind], damping="local" if alpha else "none",
-                      damping_coefficient=alpha, force_dt=True, seed=1, settle=False)
+                      damping_coefficient=alpha, force_dt=True, seed=1, settle=False, surface=surface)
     return Scene(Rectangle(0.0, 0.0, 1.0, 1.0), (m,), physics=Physics(plane=plane), dem=dem, name="stability")
 
 
@@ -99,10 +99,10 @@ def _print_table():
     yield
     if not TABLE:
         return
-    print("\npacking  nu      plane   alpha  N    dt_c/(r/c_s)  estimate/(r/c_s)  estimate/dt_c")
-    for kind, nu, plane, alpha, n, lo, hi, est, unit in TABLE:
+    print("\npacking  nu      plane   alpha  N    dt_c/(r/c_s)  estimate/(r/c_s)  estimate/dt_c  surface")
+    for kind, nu, plane, alpha, n, lo, hi, est, unit, surface in TABLE:
         print(f"{kind:8s} {nu:6.3f}  {plane:6s}  {alpha:.1f}    {n:<4d} {lo / unit:.4f}-{hi / unit:.4f}  "
-              f"{est / unit:.4f}            {est / lo:.3f}")
+              f"{est / unit:.4f}            {est / lo:.3f}          {surface}")
 
 
 def _r_over_cs(scene, packing):
@@ -115,19 +115,22 @@ def _r_over_cs(scene, packing):
 _PACKINGS = {}
 
 
+@pytest.mark.parametrize("surface", ["bonded", "closed"])
 @pytest.mark.parametrize("alpha", [0.0, 0.7])
 @pytest.mark.parametrize("plane", ["strain", "stress"])
 @pytest.mark.parametrize("nu", [-0.99, 0.0, 0.3, 0.499])
 @pytest.mark.parametrize("kind", ["hex", "square", "random"])
-def test_estimate_within_25_percent_below_measured(kind, nu, plane, alpha):
-    sc = stability_scene(kind, nu, plane, alpha)
+def test_estimate_within_25_percent_below_measured(kind, nu, plane, alpha, surface):
+    """Both surface treatments (``dem.surface``: "closed" stiffens the surface cells' volumetric
+    term, which the estimate accounts for, see ``Model._closed_cp``)."""
+    sc = stability_scene(kind, nu, plane, alpha, surface)
     if kind not in _PACKINGS:  # the packing depends only on the geometry and the spacing
         _PACKINGS[kind] = make_packing(sc)
     p = _PACKINGS[kind]
     estimate = Simulation(sc, p).dt_critical
     lo, hi = measure_critical_dt(sc, p, estimate)
-    TABLE.append((kind, nu, plane, alpha, p.n, lo, hi, estimate, _r_over_cs(sc, p)))
-    assert_estimate_safe_and_tight(estimate, lo, f"{kind}, nu = {nu}, plane {plane}, alpha = {alpha}")
+    TABLE.append((kind, nu, plane, alpha, p.n, lo, hi, estimate, _r_over_cs(sc, p), surface))
+    assert_estimate_safe_and_tight(estimate, lo, f"{kind}, nu = {nu}, plane {plane}, alpha = {alpha}, {surface}")
 
 
 def test_check_fails_on_a_wrong_estimate():
@@ -186,7 +189,7 @@ def test_voronoi_packing_of_two_square_grids():
     sc = periodic_scene(m, "strain", (0.0, 0.0, 0.0), n_cells=25, damping="none", force_dt=True)
     estimate = Simulation(sc, p).dt_critical
     lo, hi = measure_critical_dt(sc, p, estimate)
-    TABLE.append(("2 grids", 0.3, "strain", 0.0, p.n, lo, hi, estimate, _r_over_cs(sc, p)))
+    TABLE.append(("2 grids", 0.3, "strain", 0.0, p.n, lo, hi, estimate, _r_over_cs(sc, p), "bonded"))
     assert_estimate_safe_and_tight(estimate, lo, "two square grids")
 
 
