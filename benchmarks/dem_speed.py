@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 
-def bench_scene(n_target: int, mean_stress="stable", model="many-body", plastic="off"):
+def bench_scene(n_target: int, mean_stress="stable", model="many-body", plastic="off", surface="bonded"):
     """``plastic``: "off" (elastic material), "idle" (a yield stress the run never reaches: the
     plasticity passes run, nothing yields) or "yielding" (a perfectly plastic material with a
     yield stress of 1 kPa, stretched by :func:`measure`: every element yields every step)."""
@@ -29,7 +29,7 @@ def bench_scene(n_target: int, mean_stress="stable", model="many-body", plastic=
                   "yielding": dict(yield_stress=1e3)}[plastic]
     mat = material("steel", rho=7800.0, E=200e9, nu=0.3, **plastic_kw)
     return Scene(Rectangle(0, 0, side, side), (mat,), physics=Physics(plane="strain"),
-                 dem=DemSettings(spacing=1.0, damping="none", mean_stress=mean_stress, model=model))
+                 dem=DemSettings(spacing=1.0, damping="none", mean_stress=mean_stress, model=model, surface=surface))
 
 
 def measure(n_target: int, threads: int, steps: int = 0, repeats: int = 5, **kw) -> dict:
@@ -71,6 +71,8 @@ def main(argv=None):
                     help="a material with a yield stress: never reached (idle, the default of a bare "
                          "--plastic) or reached by every element every step (yielding)")
     ap.add_argument("--repeats", type=int, default=5, help="timed chunks per size and thread count")
+    ap.add_argument("--surface", default="bonded", choices=["bonded", "closed"],
+                    help="dem.surface: the paper's (5) or the closed surface cells (dem.surface)")
     ap.add_argument("--json", default="")
     a = ap.parse_args(argv)
     rows = []
@@ -78,7 +80,9 @@ def main(argv=None):
           f" {'B/elem':>7} {'yielding':>8}")
     for n in a.sizes:
         for th in a.threads:
-            r = measure(int(n), th, repeats=a.repeats, mean_stress=a.mean_stress, model=a.model, plastic=a.plastic)
+            kw = dict(surface=a.surface) if a.surface != "bonded" else {}  # (older trees: no such setting)
+            r = measure(int(n), th, repeats=a.repeats, mean_stress=a.mean_stress, model=a.model, plastic=a.plastic,
+                        **kw)
             rows.append(r)
             print(f"{r['n']:>9} {r['bonds']:>9} {th:>3} {r['steps']:>6} {r['element_steps_per_s']:>11.3e} "
                   f"{r['element_steps_per_s_median']:>10.3e} {r['bond_steps_per_s']:>12.3e} "

@@ -22,9 +22,9 @@ import numpy as np
 from scene import SceneError
 
 from .packing_base import Packing, assemble_packing, morton_order
-from .packing_random import random_packing
+from .packing_random import random_packing, voronoi_packing
 
-__all__ = ["Packing", "assemble_packing", "lattice_packing", "make_packing", "morton_order",
+__all__ = ["Packing", "assemble_packing", "fitted_lattice", "lattice_packing", "make_packing", "morton_order",
            "periodic_lattice", "random_packing"]
 
 
@@ -112,12 +112,75 @@ def periodic_lattice(kind: str, width: float, height: float, d: float) -> Packin
     return p
 
 
+def fitted_lattice(shape, kind: str, d: float) -> Packing:
+    """A hex or square lattice of spacing ``d`` inside, a boundary-fitted surface layer (issue 12,
+    cause (c): the staircase of a lattice on a curved or slanted edge).
+
+    Generators: one row along every boundary loop, ``n = round(L/d)`` points equally spaced in
+    arclength, each moved inward by half a lattice row (hex ``sqrt(3)/4 d``, square ``d/2``) along
+    the loop's normal there, kept when inside the shape; then the lattice points inside the
+    shape farther than ``0.8 d`` from every surface generator and farther than ``d/4`` from the
+    boundary. Cells are the Voronoi cells of these generators clipped to the shape (as for
+    random packings, :func:`dem.packing_random.voronoi_packing`): deep inside they are the
+    lattice's own cells, and the surface cells follow the true boundary. ``kind`` of the
+    result: ``"hex-fitted"`` or ``"square-fitted"`` (``surface()`` = the clipped cells)."""
+    import shapely
+    from scipy.spatial import cKDTree
+
+    from .packing_random import _tess_bounded
+
+    if kind not in ("hex", "square"):
+        raise SceneError(f"unknown lattice {kind!r}; allowed: ['hex', 'square']", "dem.packing")
+    if shape.periodic:
+        return periodic_lattice(kind, shape.width, shape.height, d)
+    poly = shape.to_shapely(d / 8)
+    shapely.prepare(poly)
+    boundary = poly.boundary
+    shapely.prepare(boundary)
+    half_row = (math.sqrt(3) / 4 if kind == "hex" else 0.5) * d
+    layer = []
+    for ring in [poly.exterior, *poly.interiors]:
+        c = np.asarray(ring.coords)[:-1]
+        seg = np.linalg.norm(np.roll(c, -1, axis=0) - c, axis=1)
+        L = seg.sum()
+        m = max(3, int(round(L / d)))
+        s_ = np.concatenate([[0.0], np.cumsum(seg)])
+        t = np.arange(m) * (L / m)
+        k = np.searchsorted(s_, t, side="right") - 1
+        f = (t - s_[k]) / seg[k]
+        p0, p1 = c[k], np.roll(c, -1, axis=0)[k]
+        pts = p0 + f[:, None] * (p1 - p0)
+        # normal from the neighbouring samples (smooth at corners: along the bisector)
+        tang = np.roll(pts, -1, axis=0) - np.roll(pts, 1, axis=0)
+        nrm = np.column_stack([-tang[:, 1], tang[:, 0]]) / np.linalg.norm(tang, axis=1)[:, None]
+        cand = np.vstack([pts + half_row * nrm, pts - half_row * nrm])
+        inside = shapely.contains_xy(poly, cand[:, 0], cand[:, 1])
+        inside &= ~shapely.dwithin(boundary, shapely.points(cand), 0.25 * half_row)
+        layer.append(cand[inside])
+    layer = np.vstack(layer)
+    lat, _, _ = _lattice_points(kind, shape.bbox, d)
+    keep = shapely.contains_xy(poly, lat[:, 0], lat[:, 1])
+    lat = lat[keep]
+    keep = ~shapely.dwithin(boundary, shapely.points(lat), 0.25 * d)
+    keep &= cKDTree(layer).query(lat, k=1)[0] > 0.8 * d
+    x = np.vstack([layer, lat[keep]])
+    x0, y0, x1, y1 = poly.bounds
+    span = max(x1 - x0, y1 - y0)
+
+    def tess(x):
+        return _tess_bounded(x, poly, boundary, span, 16 * d)
+
+    return voronoi_packing(x, np.full(len(x), d), tess, poly.area, d, None, f"{kind}-fitted")
+
+
 def make_packing(scene) -> Packing:
     """The packing the scene's ``[dem]`` settings ask for."""
     s = scene.dem
     d = scene.dem_spacing
     if s.packing == "random":
         return random_packing(scene.geometry, d, s.dispersion, s.seed)
+    if s.packing.endswith("-fitted"):
+        return fitted_lattice(scene.geometry, s.packing[:-len("-fitted")], d)
     return lattice_packing(scene.geometry, s.packing, d)
 
 

@@ -387,6 +387,15 @@ def random_packing(shape, d: float, dispersion: float = 0.2, seed: int = 0, *, l
     for _ in range(int(lloyd)):
         x = relax(x, tess(x))
 
+    return voronoi_packing(x, src, tess, ref_area, d, cell if shape.periodic else None, "random")
+
+
+def voronoi_packing(x, src, tess, ref_area, d, cell=None, kind="random") -> Packing:
+    """The :class:`Packing` of the Voronoi cells of the generators ``x`` (``tess(x)``: the
+    tessellation, clipped or periodic; ``ref_area`` what the cell areas must add up to): drops
+    the elements left with fewer than 3 bonds (re-tessellating), checks the areas, assembles and
+    fills the random-packing extras (``clipped``, ``face_offset``, ``source_d`` = ``src``)."""
+    periodic = cell is not None
     for rnd in range(_MAX_ROUNDS + 1):  # drop under-coordinated elements (corners) and re-tessellate
         t = tess(x)
         good = t["S"] > _MIN_FACE * d
@@ -402,17 +411,16 @@ def random_packing(shape, d: float, dispersion: float = 0.2, seed: int = 0, *, l
                              "dem.spacing")
         x, src = x[~bad], src[~bad]
     area = t["area"]
-    if abs(area.sum() - ref_area) > (1e-10 if shape.periodic else 1e-9) * ref_area:
+    if abs(area.sum() - ref_area) > (1e-10 if periodic else 1e-9) * ref_area:
         raise AssertionError(f"random packing: cell areas add up to {area.sum():.15g}, "
                              f"domain area {ref_area:.15g}")
     i, j, s, S, off = t["i"][good], t["j"][good], t["shift"][good], t["S"][good], t["off"][good]
-    cell = cell if shape.periodic else None
     dx = x[j] - x[i] + (s * cell if cell is not None else 0.0)
     r = np.linalg.norm(dx, axis=1)
     q = np.vstack([0.5 * r, 0.5 * r])
     dd = np.sqrt(4 * area / math.pi)
 
-    p = assemble_packing(x, dd, area, np.column_stack([i, j]), S, q, "random", cell=cell, shift=s)
+    p = assemble_packing(x, dd, area, np.column_stack([i, j]), S, q, kind, cell=cell, shift=s)
 
     # carry the per-element / per-bond extras through assemble_packing's permutations
     perm = _match_rows(x, p.x)                       # p.x = x[perm]

@@ -63,8 +63,13 @@ def volumetric_amplification(surface, tg, V):
 #: relative size of T_i - V I above which an element is corrected (round-off on closed cells
 #: stays below 1e-12)
 CLOSED_RTOL = 1e-9
-#: the external face's lever as a fraction of the closed-cell trace rule (see the module docstring)
-QE_SCALE = 1.0
+#: the external face's lever as a fraction of the closed-cell trace rule (see the module docstring).
+#: Measured on the Lame cylinder (verify's quick scene, ``python -m benchmarks.surface_layers``):
+#: the layer-0 tensor error is 7.8 / 10.5 / 13.7 / 19.0 % (random packing) and 24.0 / 25.8 / 27.8 /
+#: 31.3 % (hex) for 0 / 0.5 / 1 / 2: the face's traction, known exactly but located on the
+#: boundary, pulls the fit away from the element's centre. So the face enters only where the
+#: bonds alone cannot fix the stress (SINGULAR).
+QE_SCALE = 0.0
 #: smallest eigenvalue of T_i / V below which the volumetric gradient also uses the face
 SINGULAR = 0.05
 
@@ -118,13 +123,14 @@ def build_surface(packing, thickness, V, enabled=True):
     ne = np.divide(Ae, La[:, None], out=np.zeros_like(Ae), where=La[:, None] > 0)
     Tc = T[clist]
     tr = Tc[:, 0, 0] + Tc[:, 1, 1]
-    qe = QE_SCALE * np.divide(np.maximum(2.0 * V[clist] - tr, 0.0), La, out=np.zeros_like(La), where=La > 0)
-    Te = Tc + (qe * La)[:, None, None] * ne[:, :, None] * ne[:, None, :]
-    tinv = _sym_inv(Te)
-    Tg = Tc.copy()
     eig = np.linalg.eigvalsh(Tc / V[clist, None, None])[:, 0]
     weak = eig < SINGULAR
-    Tg[weak] = Te[weak]
+    # the face's lever: the trace rule, scaled by QE_SCALE except on nearly singular cells
+    qe = np.divide(np.maximum(2.0 * V[clist] - tr, 0.0), La, out=np.zeros_like(La), where=La > 0)
+    qe *= np.where(weak, 1.0, QE_SCALE)
+    Te = Tc + (qe * La)[:, None, None] * ne[:, :, None] * ne[:, None, :]
+    tinv = _sym_inv(Te)
+    Tg = np.where(weak[:, None, None], Te, Tc)
     tg = np.tile(np.array([1.0, 1.0, 0.0]), (n, 1)) / V[:, None]
     tg[clist] = _sym_inv(Tg)
     tb = np.column_stack([Tc[:, 0, 0], Tc[:, 1, 1], 0.5 * (Tc[:, 0, 1] + Tc[:, 1, 0])])

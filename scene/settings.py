@@ -26,7 +26,7 @@ class Physics:
 
 @dataclass(frozen=True)
 class DemSettings:
-    packing: str = "hex"           # "hex" | "square" | "random"
+    packing: str = "hex"           # "hex" | "square" | "random" | "hex-fitted" | "square-fitted"
     spacing: float = 0.0           # element size d, m (0: 1/40 of the smaller bbox side)
     dispersion: float = 0.2        # random packing: relative spread of element sizes
     seed: int = 0                  # random packing seed
@@ -65,7 +65,7 @@ _RULES = {
     "plane": dict(choices={"strain", "stress"}),
     "thickness": dict(lo=0.0),
     "plasticity": dict(choices={"auto", "off"}),
-    "packing": dict(choices={"hex", "square", "random"}),
+    "packing": dict(choices={"hex", "square", "random", "hex-fitted", "square-fitted"}),
     "spacing": dict(lo=0.0, lo_open=False),
     "dispersion": dict(lo=0.0, hi=0.9, lo_open=False, hi_open=False),
     "seed": dict(int=True, lo=0),
