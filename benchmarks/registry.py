@@ -31,7 +31,7 @@ import numpy as np
 
 TRANSITS = 10.0  # on the measured Pareto front (docs/tradeoff): 40 transits cost 3x for the same error
 EQ_TOL = 1e-6
-K_LAYERS = 2
+K_LAYERS = 1  # interior metrics leave out the surface layer only (issue 12)
 SIZES = ("tiny", "quick", "full")
 OPS = ("<=", ">=", "in")
 SCENES = Path(__file__).resolve().parent / "scenes"

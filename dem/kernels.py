@@ -143,10 +143,13 @@ def _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf):
 
 @njit(inline="always")
 def _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf):
-    """The volumetric term of element e whose cell its bonds do not close (:mod:`dem.surface`;
-    its weights in ``adj_f`` are zero): ``sum_k adj_t[k] . (n . du, t . du)``, du = du_nb - du_e,
-    n the bond normal, t = (-ny, nx)."""
+    """Element e whose cell its bonds do not close (:mod:`dem.surface`; its weights in ``adj_f``
+    are zero): (volumetric term, rotation increment) from the least-squares displacement
+    gradient of the last step's increments, ``K_eff dG = sum_k du (x) w_k`` with
+    ``w_k = adj_t[k, 0] n + adj_t[k, 1] t`` (du = du_nb - du_e, n the bond normal, t = (-ny, nx)):
+    ``K_eff tr dG`` and ``K_eff (dG_yx - dG_xy) / 2``."""
     acc = 0.0
+    rot = 0.0
     e = np.uint64(e)
     uxi = kin[e, K_DUX]
     uyi = kin[e, K_DUY]
@@ -161,12 +164,26 @@ def _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf):
         b = np.uint64(adj_b[k])
         nx = bf[b, BF_NX]
         ny = bf[b, BF_NY]
-        acc += adj_t[k, 0] * (nx * ux + ny * uy) + adj_t[k, 1] * (nx * uy - ny * ux)
-    return acc
+        wx = adj_t[k, 0] * nx - adj_t[k, 1] * ny
+        wy = adj_t[k, 0] * ny + adj_t[k, 1] * nx
+        acc += ux * wx + uy * wy
+        rot += uy * wx - ux * wy
+    return acc, 0.5 * rot
+
+
+@njit(inline="always")
+def _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c):
+    """Cell c of ``clist``: adds its volumetric term to ``dm`` and slaves its rotation increment
+    to its neighbourhood's (``kin[e, K_DTH]``, what the bond pass reads): a surface element's
+    own moment balance misses its open faces (:mod:`dem.surface`)."""
+    e = clist[c]
+    acc, rot = _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf)
+    dm[e] += acc
+    kin[e, K_DTH] = rot * kinv[c]
 
 
 @njit(parallel=True)
-def volumetric(kin, topo, clist, dH, periodic, bf, dm):
+def volumetric(kin, topo, el, dH, periodic, bf, dm):
     """dm_i = K_eff,i dtheta_i with dtheta_i = (1/V_i) sum_j q_ij S_ij dr_ij / r0_ij.
 
     ``dr_ij`` is this step's relative displacement increment projected on the bond normal of
@@ -181,11 +198,12 @@ def volumetric(kin, topo, clist, dH, periodic, bf, dm):
     adj_f = topo.adj_f
     adj_o = topo.adj_o
     adj_t = topo.adj_t
+    clist = el.clist
+    kinv = el.kinv
     for i in prange(kin.shape[0]):
         dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
     for c in prange(clist.shape[0]):
-        e = clist[c]
-        dm[e] += _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf)
+        _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c)
 
 
 @njit(inline="always")
@@ -267,7 +285,7 @@ def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work):
 
 @njit(inline="always")
 def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask, A,
-             kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, tb, sc):
+             kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc):
     """Gather, stresses and the leapfrog update of element i (see ``elements``; ``sc`` = (load
     factor, dt, local and viscous damping, runaway step, lagged, affine, plastic correction,
     diagnostics), scalars); returns (bad, |F|_1 over free DOFs, kinetic energy, volume-weighted
@@ -282,9 +300,6 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
     Fx = r[0] + fax
     Fy = r[1] + fay
     M = r[2]
-    c = cslot[i]
-    if c >= 0:  # the moment the open faces would exert in the element's stress (dem.surface)
-        M -= (tb[c, 0] - tb[c, 1]) * sxy + tb[c, 2] * (syy - sxx)
     vi = Vinv[i]
     # out-of-plane stress (15): plane strain d szz = nu (d sxx + d syy) (of the corrected stress
     # in plastic scenes); plane stress szz = 0; a yielding element: the returned value of (22)
@@ -332,6 +347,8 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
             vy += dt * (Fy * im - damp_visc * vy)
         if fixm & 4 == 0:
             wi += dt * (M * inv_J[i] - damp_visc * wi)
+    if cslot[i] >= 0:  # a rotation slaved to the neighbourhood (dem.surface): the one just used
+        wi = kin[i, K_DTH] / dt
     vel[i, V_X] = vx
     vel[i, V_Y] = vy
     vel[i, V_W] = wi
@@ -390,7 +407,6 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
     cslot = el.cslot
     tinv = el.tinv
     qn = el.qn
-    tb = el.tb
     inv_m = el.inv_m
     inv_J = el.inv_J
     fext = loads.fext
@@ -426,7 +442,7 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
                 i = np.uint64(ie)  # (unsigned: no wraparound code)
                 sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag)
                 r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J,
-                             fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, tb, sc)
+                             fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc)
                 nbad, unbal, ekin = nbad + r[0], unbal + r[1], ekin + r[2]
                 vsxx, vsyy, vsxy, vszz = vsxx + r[3], vsyy + r[4], vsxy + r[5], vszz + r[6]
                 if incr:
@@ -467,7 +483,7 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
         i = np.uint64(ie)
         sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag)
         r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask,
-                     A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, tb, sc)
+                     A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc)
         bad += r[0]
         unbal += r[1]
         ekin += r[2]
@@ -738,6 +754,7 @@ def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
     adj_o = topo.adj_o
     adj_t = topo.adj_t
     clist = el.clist
+    kinv = el.kinv
     stable = sw.many_body and not sw.lagged
     tp = (el.Vinv, el.nuzz, mo.s, mat.mat_id, mat.hcode, mat.hpar, mat.G3, mat.Ey, sw.pstress, pl.ep, pl.Mi, pl.mt,
           pl.sint_tr, pl.szz_pl, marg, el.cslot, el.tinv, el.qn, cell[3], cell[4], cell[5], adj_ptr, adj_b, adj_f,
@@ -747,10 +764,9 @@ def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
         if gather_dm:
             for i in range(kin.shape[0]):
                 dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
-        if stable:  # the tangential share of the cells their bonds do not close (dem.surface)
+        if stable:  # the cells their bonds do not close (dem.surface)
             for c in range(clist.shape[0]):
-                e = clist[c]
-                dm[e] += _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf)
+                _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c)
         if periodic or track_work:
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work,
                                      full, acc, tp)
@@ -824,7 +840,7 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
                                         mat, mo, dm, bs, pl, acc, marg)
         else:
             if stable:
-                volumetric(mo.kin, topo, el.clist, dH, sw.periodic, bs.bf, dm)
+                volumetric(mo.kin, topo, el, dH, sw.periodic, bs.bf, dm)
             wk, fsum = bonds(mo.kin, topo, H, dH, sw.periodic, dm, par.shear_scale, bs, sw.track_work)
             ny = 0
             if full:

@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scene import SceneError
+
 from .packing import Packing
 from .surface import build_surface, volumetric_amplification
 
@@ -39,8 +41,8 @@ Topology = namedtuple("Topology", ["bi", "bj", "sh", "bcon", "adj_ptr", "adj_b",
                                    "bond_ptr", "adj_mid", "adj_t"])
 #: per-element constants, and the surface correction (:mod:`dem.surface`): per element the row of
 #: its correction (-1: a closed cell), the corrected elements, their inverse [xx, yy, xy] of T and
-#: the external face's lever vector q_e n_e, and T_i [xx, yy, xy] of the bonded faces
-Elements = namedtuple("Elements", ["Vinv", "inv_m", "inv_J", "nuzz", "cslot", "clist", "tinv", "qn", "tb"])
+#: the external face's lever vector q_e n_e, and 1 / K_eff of the corrected elements
+Elements = namedtuple("Elements", ["Vinv", "inv_m", "inv_J", "nuzz", "cslot", "clist", "tinv", "qn", "kinv"])
 #: material tables of the plasticity passes: per-element material, hardening codes and
 #: parameters per material (:func:`dem.plastic.hardening_tables`), per-element 3G and
 #: E / (3 (1 - nu)), and the trial-skipping constants (:func:`dem.plastic.skip_bounds`; empty
@@ -117,7 +119,7 @@ class Model:
         self.topo = Topology(p.bi, p.bj, self.sh, self.bcon, self.adj_ptr, self.adj_b, self.adj_nb, self.adj_f,
                              self.adj_o, self.bond_ptr, self.adj_mid, self.adj_t)
         sf = self.surface
-        self.elem = Elements(self.Vinv, self.inv_m, self.inv_J, self.nuzz, sf.cslot, sf.clist, sf.tinv, sf.qn, sf.tb)
+        self.elem = Elements(self.Vinv, self.inv_m, self.inv_J, self.nuzz, sf.cslot, sf.clist, sf.tinv, sf.qn, sf.kinv)
 
     def material_tables(self, plastic: bool, skip: bool = True) -> Material:
         """The :class:`Material` bundle: hardening tables of the materials, per-element 3G and
@@ -209,8 +211,15 @@ class Model:
             if np.any(self.vol_amp > 1.0):  # dem.surface = "closed": the amplified volumetric term
                 cpb = np.maximum(*(self._closed_cp(cp)[idx] for idx in (p.bi, p.bj)))
             r = np.sqrt(p.d[p.bi] * p.d[p.bj])
-            c_p = 1.5 if p.kind == "hex" else 1.25  # the P-wave constant: hex lattices, all others
-            dt = ((0.35 * r / csb) ** -6 + (c_p * r / cpb) ** -6) ** (-1.0 / 6.0)
+            # the P-wave constant: hex lattices, fitted lattices (measured 1.018-1.046 of the step
+            # with 1.25 at nu = 0.499, plane strain), all others
+            c_p = {"hex": 1.5, "hex-fitted": 1.15, "square-fitted": 1.15}.get(p.kind, 1.25)
+            # the rotational constant; a bond between two cells whose rotations dem.surface
+            # slaves has no rotational mode (measured, random packings: 0.655-0.737 of the
+            # step with 0.35)
+            slaved = self.surface.cslot >= 0
+            c_s = np.where(slaved[p.bi] & slaved[p.bj], 0.43, 0.35)
+            dt = ((c_s * r / csb) ** -6 + (c_p * r / cpb) ** -6) ** (-1.0 / 6.0)
             return float(np.min(dt)) / math.sqrt(1.0 + damping_local)
         # the pair-wise baseline and the lagged scheme keep the former estimate (see above)
         r = np.linalg.norm(p.bond_vectors(), axis=1)
@@ -263,7 +272,12 @@ def build_model(scene, packing: Packing) -> Model:
     # volumetric weights Keff (q S / r) T^-1 n_dir (dem.surface: T^-1 = I / V on closed cells),
     # split into the normal part (along the direction to the neighbour) and the tangential part
     # (along t = (-ny, nx) of the bond normal n from its i to its j)
-    surface, tg = build_surface(packing, t, V, enabled=many_body and dem.surface == "closed")
+    closed = dem.surface == "closed"
+    if closed and (not many_body or dem.mean_stress == "lagged"):
+        raise SceneError(f"dem.surface = 'closed' needs the many-body model with the stable mean-stress scheme, got "
+                         f"model {dem.model!r}, mean_stress {dem.mean_stress!r}; use surface = 'bonded'",
+                         "dem.surface")
+    surface, tg = build_surface(packing, t, V, Keff, enabled=closed)
     nb_ = bvec[adj_b] / r0[adj_b, None]
     ndir = adj_sg[:, None] * nb_
     tgo = tg[owner_s]
@@ -274,6 +288,7 @@ def build_model(scene, packing: Packing) -> Model:
     # large and of both signs), none in adj_f
     open_ = surface.cslot[owner_s] >= 0
     adj_t = np.column_stack([adj_wk * adj_sg, wv[:, 1] * nb_[:, 0] - wv[:, 0] * nb_[:, 1]]) * open_[:, None]
+    adj_t = adj_t if closed else np.zeros((0, 2))  # (read only for the corrected cells)
     adj_wk = np.where(open_, 0.0, adj_wk)
     slot = np.empty((nb, 2), dtype=np.int64)
     slot[adj_b, (adj_sg < 0).astype(np.int64)] = np.arange(2 * nb)

@@ -45,8 +45,8 @@ import numpy as np
 
 #: the kernels' bundle: per element the row of its correction (-1: none), the corrected
 #: elements, per corrected element the symmetric inverse [xx, yy, xy] of T (1/m^3) and the
-#: external face's lever vector q_e n_e (m)
-Surface = namedtuple("Surface", ["cslot", "clist", "tinv", "qn", "tb"])
+#: external face's lever vector q_e n_e and 1/K_eff (the volumetric weights carry K_eff) (m)
+Surface = namedtuple("Surface", ["cslot", "clist", "tinv", "qn", "kinv"])
 
 
 def volumetric_amplification(surface, tg, V):
@@ -60,9 +60,10 @@ def volumetric_amplification(surface, tg, V):
         amp[c] = np.maximum(1.0, V[c] * (0.5 * (a + b) + np.sqrt(0.25 * (a - b) ** 2 + e * e)))
     return amp
 
-#: relative size of T_i - V I above which an element is corrected (round-off on closed cells
-#: stays below 1e-12)
-CLOSED_RTOL = 1e-9
+#: relative size of T_i - V I above which an element is corrected: above the single-precision
+#: rounding of q and S t that T is built from (measured up to 8e-9 on hex, 4.5e-8 on square
+#: lattices), below every open cell (>= 0.17) and every random cell
+CLOSED_RTOL = 1e-6
 #: the external face's lever as a fraction of the closed-cell trace rule (see the module docstring).
 #: Measured on the Lame cylinder (verify's quick scene, ``python -m benchmarks.surface_layers``):
 #: the layer-0 tensor error is 7.8 / 10.5 / 13.7 / 19.0 % (random packing) and 24.0 / 25.8 / 27.8 /
@@ -100,7 +101,7 @@ def closure(packing, thickness):
     return T, A
 
 
-def build_surface(packing, thickness, V, enabled=True):
+def build_surface(packing, thickness, V, Keff, enabled=True):
     """The :class:`Surface` bundle and the volumetric-weight matrices of the corrected elements:
     ``(surface, Tg_inv)`` with ``Tg_inv`` (N, 3) the inverse used by the volumetric gradient
     (``V^-1 I`` where the cell is closed). ``enabled`` false (``dem.surface = "bonded"``, the
@@ -109,7 +110,7 @@ def build_surface(packing, thickness, V, enabled=True):
     if not enabled:
         tg = np.tile(np.array([1.0, 1.0, 0.0]), (n, 1)) / V[:, None]
         z = np.zeros((0, 3))
-        return Surface(np.full(n, -1, np.int32), np.zeros(0, np.int32), z, np.zeros((0, 2)), z.copy()), tg
+        return Surface(np.full(n, -1, np.int32), np.zeros(0, np.int32), z, np.zeros((0, 2)), np.zeros(0)), tg
     T, A = closure(packing, thickness)
     Tn = T / V[:, None, None]
     dev = np.abs(Tn - np.eye(2)).max(axis=(1, 2))
@@ -133,7 +134,6 @@ def build_surface(packing, thickness, V, enabled=True):
     Tg = np.where(weak[:, None, None], Te, Tc)
     tg = np.tile(np.array([1.0, 1.0, 0.0]), (n, 1)) / V[:, None]
     tg[clist] = _sym_inv(Tg)
-    tb = np.column_stack([Tc[:, 0, 0], Tc[:, 1, 1], 0.5 * (Tc[:, 0, 1] + Tc[:, 1, 0])])
     surf = Surface(cslot, clist, np.ascontiguousarray(tinv), np.ascontiguousarray(qe[:, None] * ne),
-                   np.ascontiguousarray(tb))
+                   np.ascontiguousarray(1.0 / Keff[clist]))
     return surf, tg

@@ -27,7 +27,7 @@ STEPS = 800        # steps per trial: an unstable mode 1 % above the limit grows
 GROWTH = 1e6       # kinetic-energy growth that marks a trial unstable
 WIDTH = 1.01       # bisection stops at hi / lo <= WIDTH
 LOWER = 0.75       # estimate / measured must lie in [LOWER, 1]
-ACROSS = {"hex": 8, "square": 8, "random": 10}  # elements across the 1 m square
+ACROSS = {"hex": 8, "square": 8, "random": 10, "hex-fitted": 8}  # elements across the 1 m square
 
 TABLE = []  # (packing, nu, plane, alpha, n, measured lo, hi, estimate, r/c_s of the estimate's r)
 
@@ -119,7 +119,7 @@ _PACKINGS = {}
 @pytest.mark.parametrize("alpha", [0.0, 0.7])
 @pytest.mark.parametrize("plane", ["strain", "stress"])
 @pytest.mark.parametrize("nu", [-0.99, 0.0, 0.3, 0.499])
-@pytest.mark.parametrize("kind", ["hex", "square", "random"])
+@pytest.mark.parametrize("kind", ["hex", "square", "random", "hex-fitted"])
 def test_estimate_within_25_percent_below_measured(kind, nu, plane, alpha, surface):
     """Both surface treatments (``dem.surface``: "closed" stiffens the surface cells' volumetric
     term, which the estimate accounts for, see ``Model._closed_cp``)."""
