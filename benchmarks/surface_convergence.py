@@ -2,7 +2,7 @@
 
 ``python -m benchmarks.surface_convergence [--across 15 30 60] [--nus -0.5 0.3 0.45]
 [--planes strain stress] [--packing hex-fitted] [--surface closed] [--baseline-across 30]
-[--no-baseline] [--json FILE]``
+[--no-baseline] [--threads 1] [--json FILE]``
 
 runs the verify suite's Lame scene (:func:`benchmarks.cases.lame_scene`: quarter annulus a = 0.5 m,
 b = 1 m, internal pressure p = 100 MPa, symmetry rollers) with ``dem.spacing = (b - a) / across``,
@@ -20,7 +20,11 @@ It prints one markdown table (one row per run): elements, the tensor error of su
 observed rates ``log(e_coarse / e_fine) / log(across_fine / across_coarse)`` of the whole-body and
 the layer-0 error between consecutive resolutions; then the acceptance check (layer 0 <= 10 %,
 layer 1 <= 5 %, whole body <= 4 % at 30 across, whole-body rate >= 1) with every miss named.
-``--json FILE`` writes all rows and rates. This is a study, not a test (the quick check is
+``--json FILE`` writes all rows and rates (each row also holds the steps taken and whether the settle
+reached ``dem.equilibrium_tol``). ``--threads`` (default 1) sets numba's thread count: on the shared
+2-core machine, under a load of ~9, the parallel kernel (scenes of 4096 elements or more,
+``dem.simulation.SERIAL_BELOW``) took 111-531 s for the 9640-element 60-across runs, one thread 7.5 s
+for the same steps and the same errors. This is a study, not a test (the quick check is
 tests/test_surface_convergence.py).
 """
 from __future__ import annotations
@@ -155,8 +159,12 @@ def main(argv=None):
     ap.add_argument("--surface", default="closed", choices=["bonded", "closed"])
     ap.add_argument("--baseline-across", type=int, default=ACCEPT_ACROSS)
     ap.add_argument("--no-baseline", action="store_true", help="skip the hex/bonded runs")
+    ap.add_argument("--threads", type=int, default=1, help="numba threads (default 1)")
     ap.add_argument("--json", default=None, help="write rows and rates to this file")
     args = ap.parse_args(argv)
+    import numba
+
+    numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
     rows, base = [], []
     for nu in args.nus:
         for plane in args.planes:
