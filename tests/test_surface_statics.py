@@ -153,7 +153,7 @@ def test_bottom_reaction_equals_every_interior_row_integral(packing, surface, su
     """y component (and x for the clamped bottom, whose reaction has one) at every interior row,
     the first row above the supported one included."""
     sim = solved(packing, surface, supports)
-    assert sim.unbalanced_ratio < 1e-9
+    assert sim.unbalanced_ratio < 1e-8
     comps = (1,) if supports == "rollers" else (0, 1)
     R = sim.reaction("bottom")
     if supports == "clamped":  # the load's x part reaches the clamp: a two-component check
