@@ -16,7 +16,10 @@ up as ``switched 0``.
 
 Prints, per case, a table of every metric that has a tolerance: the value in each variant, the
 tolerance, pass/FAIL, and a flag ``WORSE`` where a variant is further from passing than
-``as-is`` (``<=``: larger; ``>=``: smaller; ``in``: further from the band's middle). A run that
+``as-is`` (``<=``: larger; ``>=``: smaller; ``in``: further from the band's middle, relative to its
+half-width; the first variant given is the reference). Wall times are not comparable between
+variants (the first run compiles; a scene just above ``dem.simulation.SERIAL_BELOW`` elements steps
+with the parallel kernel, one just below with the serial one). A run that
 raises (a refused time step, a part with no elements, a blow-up) is reported with its message.
 Saves everything (all metrics, tolerances, checks, wall times, errors) as JSON to ``--out``.
 This is a study, not a test; it takes several minutes at quick size.
