@@ -116,9 +116,12 @@ def fitted_lattice(shape, kind: str, d: float) -> Packing:
     """A hex or square lattice of spacing ``d`` inside, a boundary-fitted surface layer (issue 12,
     cause (c): the staircase of a lattice on a curved or slanted edge).
 
-    Generators: one row along every boundary loop, ``n = round(L/d)`` points equally spaced in
-    arclength, each moved inward by half a lattice row (hex ``sqrt(3)/4 d``, square ``d/2``) along
-    the loop's normal there, kept when inside the shape; then the lattice points inside the
+    Generators: one row along every boundary part, ``m = round(L/d)`` intervals equally spaced in
+    arclength, each point moved inward by half a lattice row (hex ``sqrt(3)/4 d``, square ``d/2``)
+    along the part's normal there; where two parts meet, one point on the intersection of the two
+    offset lines (so that the layer is the same at every corner of the same angle; sampling over
+    the whole loop gave the two corners of a quarter model different phases: Kirsch shear 10.5 %
+    against 1.4 % at the mirror angle); kept when inside the shape; then the lattice points inside the
     shape farther than ``0.8 d`` from every surface generator and farther than ``d/4`` from the
     boundary. Cells are the Voronoi cells of these generators clipped to the shape (as for
     random packings, :func:`dem.packing_random.voronoi_packing`): deep inside they are the
@@ -138,26 +141,31 @@ def fitted_lattice(shape, kind: str, d: float) -> Packing:
     boundary = poly.boundary
     shapely.prepare(boundary)
     half_row = (math.sqrt(3) / 4 if kind == "hex" else 0.5) * d
-    layer = []
-    for ring in [poly.exterior, *poly.interiors]:
-        c = np.asarray(ring.coords)[:-1]
-        seg = np.linalg.norm(np.roll(c, -1, axis=0) - c, axis=1)
-        L = seg.sum()
-        m = max(3, int(round(L / d)))
-        s_ = np.concatenate([[0.0], np.cumsum(seg)])
-        t = np.arange(m) * (L / m)
-        k = np.searchsorted(s_, t, side="right") - 1
-        f = (t - s_[k]) / seg[k]
-        p0, p1 = c[k], np.roll(c, -1, axis=0)[k]
-        pts = p0 + f[:, None] * (p1 - p0)
-        # normal from the neighbouring samples (smooth at corners: along the bisector)
-        tang = np.roll(pts, -1, axis=0) - np.roll(pts, 1, axis=0)
-        nrm = np.column_stack([-tang[:, 1], tang[:, 0]]) / np.linalg.norm(tang, axis=1)[:, None]
-        cand = np.vstack([pts + half_row * nrm, pts - half_row * nrm])
-        inside = shapely.contains_xy(poly, cand[:, 0], cand[:, 1])
-        inside &= ~shapely.dwithin(boundary, shapely.points(cand), 0.25 * half_row)
-        layer.append(cand[inside])
+    layer, ends, end_n = [], [], []
+    for names in shape.loop_parts():
+        for name in names:
+            part = shape.parts[name]
+            m = max(1, int(round(part.length / d)))
+            pts = part.sample(part.length / m * (1 + 1e-9))
+            nrm = -part.outward_normal(pts)
+            layer.append(pts[1:-1] + half_row * nrm[1:-1])
+            ends += [pts[0], pts[-1]]
+            end_n += [nrm[0], nrm[-1]]
+    # part ends: where two parts meet (or a closed part meets itself), one generator on the
+    # intersection of the two offset lines, so that the layer is mirror-symmetric about a corner
+    ends, end_n = np.array(ends), np.array(end_n)
+    done = np.zeros(len(ends), bool)
+    for k in range(len(ends)):
+        if done[k]:
+            continue
+        same = np.flatnonzero(~done & (np.linalg.norm(ends - ends[k], axis=1) <= 1e-9 * d))
+        done[same] = True
+        na, nb = end_n[same[0]], end_n[same[-1]]
+        layer.append((ends[k] + half_row * (na + nb) / (1.0 + float(na @ nb)))[None])
     layer = np.vstack(layer)
+    inside = shapely.contains_xy(poly, layer[:, 0], layer[:, 1])
+    inside &= ~shapely.dwithin(boundary, shapely.points(layer), 0.25 * half_row)
+    layer = layer[inside]
     lat, _, _ = _lattice_points(kind, shape.bbox, d)
     keep = shapely.contains_xy(poly, lat[:, 0], lat[:, 1])
     lat = lat[keep]

@@ -1,41 +1,38 @@
-"""Elements whose bonded faces do not close their cell: the surface layer (and, on random
-packings, cells whose face centroids are off the centre lines).
+"""Elements whose bonds do not close their cell: the surface layer (and, on random packings,
+every cell: its face centroids are off the centre lines). ``dem.surface = "closed"`` turns this
+on; ``"bonded"`` (the default) keeps the seed paper's formulas.
 
 Formula (5) of the seed paper, ``V sigma = sum_j q n (x) f``, and the volumetric strain
-``dtheta = (1/V) sum_j q S dr / r`` rest on the identity ``sum_j q S n (x) n = V I``, true for the
-closed Voronoi cells of hex and square lattices. A surface element's bonded faces do not close its
-cell: its missing faces are the body's surface, so (5) loses the traction there (a pressure, a
-support reaction) and the volumetric term misses those faces' share of the strain. On the bore of
-the Lame cylinder the surface elements carried sigma_rr = 0.47 of -p (layer-0 tensor error 46 %).
+``dtheta = (1/V) sum_j q S dr / r`` rest on the identity ``T_i = sum_j q S n (x) n = V_i I``, true
+for the closed Voronoi cells of hex and square lattices. A surface element's bonds do not close
+its cell: (5) then loses the traction of its open faces (a pressure, a support reaction), the
+volumetric term misses their share of the strain, and its moment balance misses their moment.
+On the bore of the Lame cylinder the surface elements carried sigma_rr = 0.47 of -p (layer-0
+tensor error 46 %). Every element with ``|T_i / V_i - I| > CLOSED_RTOL`` gets, built once here:
 
-Every element i with ``T_i = sum_(bonded j) q S n (x) n`` (thickness included) not equal to
-``V_i I`` gets, built once from the packing's geometry:
-
-* its **external face**, the closure of its cell: the area vector ``A_e = -sum_j S n`` (outward;
-  the sum of the missing faces' area vectors, closed form on lattices and the clipped Voronoi
-  boundary on random packings), at a lever ``q_e`` along ``n_e = A_e / |A_e|`` chosen so that
-  ``tr(T_i + q_e |A_e| n_e (x) n_e) = 2 V_i`` (the trace a closed cell has);
-* the **least-squares average stress**: with ``R = sum_j q n (x) f + q_e n_e (x) F_e`` (F_e the
-  external force on the face: the applied traction or pressure force of the element plus, on its
-  prescribed components, the support reaction) and ``T = T_i + q_e |A_e| n_e (x) n_e``, the stress is
-  ``sym(T^-1 R)``: the stress tensor that fits the tractions of all faces in the weighted
-  least-squares sense. Where ``T = V I`` it is (5). Any homogeneous stress whose bonds and face
-  carry ``sigma n`` is returned exactly, whatever the cell;
-* the **least-squares volumetric strain**: the displacement gradient ``G = (sum_j (q S / r) du (x) n)
-  T_i^-1`` is exact for every affine field, so ``dtheta = tr G = sum_j (q S / r) du . (T_i^-1 n)``:
-  a normal weight ``(q S / r) n . T_i^-1 n`` (it replaces ``q S / (V r)``) and a tangential weight
-  ``(q S / r) t . T_i^-1 n``. Where ``T_i`` is close to singular (an element whose bonds are nearly
-  collinear) the external face is taken into ``T`` as well (the missing direction is then assumed
-  unstrained).
-
-* the **moment of the open faces**: in a homogeneous stress sigma the bonds of such a cell exert the
-  moment ``(T_i sigma)_xy - (T_i sigma)_yx`` (the faces that close the cell would balance it), so
-  the element's moment gains minus that, with sigma its own average stress. Without it a
-  surface element turns under a shear stress (and a random packing's cells, whose face centroids
-  are off the centre lines, under any deviatoric one).
+* the **least-squares average stress** ``sym(T^-1 R)``, ``R = sum_j q n (x) f`` (with
+  ``T = T_i``): the stress tensor that fits the tractions of its bonds in the q S-weighted
+  least-squares sense; on a closed cell it is (5). Any homogeneous stress that its bonds carry
+  is returned exactly, whatever the cell. The **external face**, the closure of the cell (area
+  vector ``A_e = -sum_j S n``, force F_e: the applied traction or pressure force of the element
+  and, on prescribed components, the support reaction), enters the fit with the lever
+  ``QE_SCALE q_e`` (R gains ``q_e n_e (x) F_e``, T gains ``q_e |A_e| n_e (x) n_e``; q_e from the
+  trace rule ``tr T = 2 V``). Measured, the face's exact but off-centre traction makes the fit
+  worse (``QE_SCALE``), so it enters only cells whose bonds alone cannot fix the stress
+  (smallest eigenvalue of ``T_i / V`` below ``SINGULAR``);
+* the **least-squares volumetric strain**: the displacement gradient
+  ``G = (sum_j (q S / r) du (x) n) T_i^-1`` is exact for every affine field, so
+  ``dtheta = tr G = sum_j w_j . du_j`` with ``w_j = (q S / r) T_i^-1 n_j``, kept in double
+  precision in the bond's frame (normal and tangential parts, ``Model.adj_t``);
+* a **slaved rotation**: the element's rotation increment is the rotation of the same gradient,
+  ``(G_yx - G_xy) / 2`` of the last step's increments, instead of the integral of its moment
+  (whose balance misses the open faces: a surface element turned under a shear stress). A
+  moment correction from the element's own stress, tried first, halved the stable time step
+  (tests/test_dem_stability.py); the slaved rotation keeps it (see ``Model.critical_dt``).
 
 So a homogeneous strain is an exact equilibrium of a finite body, surface elements included
-(tests/test_dem_surface.py).
+(tests/test_dem_surface.py: every interior element within 1e-6 of Hooke's law, every surface
+element within 2.3e-6, hex, square and random packings, both plane states).
 """
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ TOL = 1e-6
 #: constants, 6e-8 relative, amplified by T^-1 of the corner cells, is the candidate); the
 #: ceiling states the measured floor rather than the asked one.
 TOL_SURFACE = 3e-6
-STRAINS = {"uniaxial": (1e-7, 0.0, 0.0), "shear": (0.0, 0.0, 1e-7), "biaxial": (1e-7, -0.5e-7, 0.0)}
+STRAINS = {"uniaxial": (3e-7, 0.0, 0.0), "shear": (0.0, 0.0, 3e-7), "biaxial": (3e-7, -1.5e-7, 0.0)}
 
 
 def square_scene(packing, plane, bcs, side=0.2, d=0.02, surface="closed"):
