@@ -1,7 +1,8 @@
 """Surface elements at a hole and at an inclusion's interface, DEM vs FEM (issue 12, acceptance 3 and 5).
 
 ``python -m benchmarks.surface_hole [--packing hex,hex-fitted,random] [--surface bonded,closed]
-[--rd 12] [--json FILE]``
+[--rd 12] [--cases uniaxial,shear,stiff,soft]
+[--inclusion-size quick] [--json FILE]``
 
 runs, for every (packing, surface) pair given (default: the three pairs hex/bonded, hex-fitted/closed,
 random/closed; ``--packing`` and ``--surface`` of equal length pair up, otherwise all combinations):
@@ -21,7 +22,7 @@ random/closed; ``--packing`` and ``--surface`` of equal length pair up, otherwis
   centre lies within 2 d of the interface r = R, in four bands ``in2`` (R - 2d, R - d], ``in1`` (R - d, R],
   ``out1`` (R, R + d], ``out2`` (R + d, R + 2d]: per band the tensor error vs the FEM at the same centres
   (``coupling.compare(...)["all.tensor.l2"]``) and the worst element (|s - f| / max |f| over the band, xx, yy,
-  xy components).
+  xy components); the same error with the elements on the symmetry edges (surface layer 0) left out.
 
 Then a markdown table per case, one column per (packing, surface) (the first one is the "before": hex bonded).
 Acceptance 3: hoop error <= 5 % and SCF within 5 %; acceptance 5: every band's error <= 5 %.
@@ -134,7 +135,7 @@ def interface_bands(r, R, d):
 def inclusion_metrics(contrast="stiff", packing="hex", surface="bonded", size="quick"):
     """Per band next to the inclusion's interface: tensor error vs the FEM and the worst element."""
     from benchmarks.registry import inclusion_scene, region_radius, run_dem, run_fem
-    from coupling import compare, fem_to_dem
+    from coupling import compare, fem_to_dem, surface_layers
 
     sc = inclusion_scene(size, contrast)
     sc = sc.with_(dem=_dem_settings(packing, surface))
@@ -144,6 +145,7 @@ def inclusion_metrics(contrast="stiff", packing="hex", surface="bonded", size="q
     x, s, w = sim.packing.x, sim.stress(), sim.packing.area
     r = np.hypot(x[:, 0], x[:, 1])
     f = fem_to_dem(res, x)["stress"]
+    off = surface_layers(sim.packing) >= 1
     out = dict(case=f"inclusion-{contrast}", packing=packing, surface=surface, R_over_d=R / d, elements=sim.n,
                mesh_size=sc.fem.mesh_size, dem_wall_s=t_dem, fem_wall_s=t_fem)
     worst = 0.0
@@ -153,6 +155,8 @@ def inclusion_metrics(contrast="stiff", packing="hex", surface="bonded", size="q
         scale = np.sqrt(np.max(np.sum(f[m, :3] ** 2, axis=1)))
         out[f"{name}.worst"] = float(np.max(np.linalg.norm((s - f)[m, :3], axis=1)) / scale)
         worst = max(worst, out[f"{name}.tensor_l2"])
+        mo = m & off
+        out[f"{name}.off_surface.tensor_l2"] = float(compare(s[mo], f[mo], w[mo])["all.tensor.l2"])
     out["bands_max_tensor_l2"] = worst
     return out
 
@@ -172,6 +176,8 @@ KIRSCH_ROWS = [("hoop_mean", "hoop |DEM-FEM|/max|FEM|, mean", "%"), ("hoop_max",
                ("hole_elements", "hole surface elements", "d"), ("elements", "elements", "d")]
 INCL_ROWS = ([(f"{b}.tensor_l2", f"{b}: tensor error vs FEM", "%") for b in BANDS]
              + [(f"{b}.worst", f"{b}: worst element", "%") for b in BANDS]
+             + [(f"{b}.off_surface.tensor_l2", f"{b}: tensor error, symmetry-edge elements left out", "%")
+                for b in BANDS]
              + [(f"{b}.n", f"{b}: elements", "d") for b in BANDS])
 
 
@@ -207,6 +213,8 @@ def main(argv=None):
     ap.add_argument("--surface", default=None, help="comma list (default: bonded,closed,closed)")
     ap.add_argument("--rd", type=float, default=12, help="R / d of the Kirsch runs (default 12)")
     ap.add_argument("--cases", default="uniaxial,shear,stiff,soft")
+    ap.add_argument("--inclusion-size", default="quick", choices=["tiny", "quick", "full"],
+                    help="inclusion_scene size: R/d = 5, 10, 20 (default quick)")
     ap.add_argument("--json", default=None, help="write all metrics to this file")
     args = ap.parse_args(argv)
     pairs = _pairs(args.packing, args.surface)
@@ -217,7 +225,7 @@ def main(argv=None):
             allres[f"kirsch-{far}"] = [kirsch_metrics(far, p, s, args.rd) for p, s in pairs]
     for contrast in ("stiff", "soft"):
         if contrast in cases:
-            allres[f"inclusion-{contrast}"] = [inclusion_metrics(contrast, p, s) for p, s in pairs]
+            allres[f"inclusion-{contrast}"] = [inclusion_metrics(contrast, p, s, args.inclusion_size) for p, s in pairs]
     for name, res in allres.items():
         print(f"\n### {name} (R/d = {res[0]['R_over_d']:.0f}, FEM h = {res[0]['mesh_size']:g} m)\n")
         print(table(res, KIRSCH_ROWS if name.startswith("kirsch") else INCL_ROWS))
