@@ -24,6 +24,10 @@ random/closed; ``--packing`` and ``--surface`` of equal length pair up, otherwis
   (``coupling.compare(...)["all.tensor.l2"]``) and the worst element (|s - f| / max |f| over the band, xx, yy,
   xy components); the same error with the elements on the symmetry edges (surface layer 0) left out.
 
+The references differ: this square plate's FEM SCF at the hole edge is 3.35 (uniaxial, 6.7 % above
+Heywood's long strip, 3.14) and 4.63 (pure shear, 16 % above the infinite plate's 4), measured at
+h = 0.05 / 0.025 / 0.0125 m within 0.5 %; so the FEM edge value is the finite-width value of this very plate.
+
 Then a markdown table per case, one column per (packing, surface) (the first one is the "before": hex bonded).
 Acceptance 3: hoop error <= 5 % and SCF within 5 %; acceptance 5: every band's error <= 5 %.
 """

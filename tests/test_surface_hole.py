@@ -47,7 +47,9 @@ def bands_ok(m):
 
 
 SHEAR_HOOP_MISS = ("measured max 10.3 % (FEM h 0.05; 10.5 % at h 0.025), mean 2.5 %: the elements at 80-86 deg, "
-                   "where the hole meets the 'left' edge (the hex rows run along x; 1.4 % at the mirror angle 5 deg)")
+                   "next to the corner cell where the hole meets 'left' (1.4 % at the mirror angle 5 deg; the "
+                   "fitted surface row is sampled over the whole loop, so the two corners differ; square-fitted "
+                   "10.5 % too)")
 
 
 @pytest.mark.parametrize("far", ["uniaxial", pytest.param("shear", marks=pytest.mark.xfail(
@@ -72,7 +74,8 @@ def test_hole_scf_from_surface_elements_fitted_closed(far):
 
 
 @pytest.mark.xfail(strict=True, reason="measured: -min DEM hoop / S 3.77 vs FEM at the same centres 4.14 (-8.9 %); "
-                   "carried to r = R 4.18 vs FEM edge 4.63 (-9.7 %): the elements next to the 'left' edge")
+                   "carried to r = R 4.18 vs FEM edge 4.63 (-9.7 %): the elements next to the corner "
+                   "where the hole meets 'left'")
 def test_hole_compressive_scf_shear_fitted_closed():
     m = kirsch("shear", "hex-fitted", "closed")
     assert scf_ok(m, "cscf"), (m["cscf_dem"], m["cscf_fem_centres"], m["cscf_kx"], m["cscf_fem"])
@@ -93,8 +96,10 @@ def test_hole_checks_fail_with_bonded_hex(far):
     assert not scf_ok(m), (m["scf_dem"], m["scf_fem_centres"], m["scf_kx"], m["scf_fem"])
 
 
-INCLUSION_MISS = {"stiff": "measured in2/in1/out1/out2 3.9/10.3/8.8/3.7 %: the layers touching the interface miss",
-                  "soft": "measured in2/in1/out1/out2 3.4/11.0/13.1/5.1 %: the layers touching the interface miss"}
+INCLUSION_MISS = {"stiff": "measured in2/in1/out1/out2 3.9/10.3/8.8/3.7 % (R/d = 20: 4.6/10.3/10.0/3.4 %): the cells "
+                           "that straddle the interface (material by centre) miss and do not converge",
+                  "soft": "measured in2/in1/out1/out2 3.4/11.0/13.1/5.1 % (R/d = 20: 5.8/15.4/11.9/4.6 %): the cells "
+                          "that straddle the interface (material by centre) miss and do not converge"}
 
 
 @pytest.mark.parametrize("contrast", [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=INCLUSION_MISS[c]))
