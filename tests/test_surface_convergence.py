@@ -53,10 +53,6 @@ def test_fitted_closed_passes_the_whole_check(fitted):
     assert acceptance_misses(fitted[COARSE], fitted[ACCEPT_ACROSS]) == {}
 
 
-@pytest.mark.xfail(strict=True, reason="measured (benchmarks/surface_convergence.py, nu 0.3 plane strain): whole-body "
-                   "error 1.07 % at 30 across, 1.17 % at 60, rate -0.13; layer 0 2.64 -> 4.28 %. At 60 across the "
-                   "fitted layer on the x = 0 roller edge ('end') and its corners are off (worst layer-0 element "
-                   "21 %), as at 15, 20 and 40 across; only at 30 is that edge as good as the y = 0 edge")
 def test_fitted_closed_whole_body_rate_30_to_60(fitted):
     """Acceptance 2's rate from 30 to 60 across (one 9640-element run, about 8 s on one thread)."""
     fine = run(FINE, 0.3, "strain", "hex-fitted", "closed")

@@ -46,14 +46,7 @@ def bands_ok(m):
     return all(m[f"{b}.tensor_l2"] <= ACCEPT for b in ("in2", "in1", "out1", "out2"))
 
 
-SHEAR_HOOP_MISS = ("measured max 10.3 % (FEM h 0.05; 10.5 % at h 0.025), mean 2.5 %: the elements at 80-86 deg, "
-                   "next to the corner cell where the hole meets 'left' (1.4 % at the mirror angle 5 deg; the "
-                   "fitted surface row is sampled over the whole loop, so the two corners differ; square-fitted "
-                   "10.5 % too)")
-
-
-@pytest.mark.parametrize("far", ["uniaxial", pytest.param("shear", marks=pytest.mark.xfail(
-    strict=True, reason=SHEAR_HOOP_MISS))])
+@pytest.mark.parametrize("far", ["uniaxial", "shear"])
 def test_hole_hoop_stress_fitted_closed(far):
     m = kirsch(far, "hex-fitted", "closed")
     assert m["hole_elements"] >= 15
@@ -73,9 +66,6 @@ def test_hole_scf_from_surface_elements_fitted_closed(far):
     assert scf_ok(m), (m["scf_dem"], m["scf_fem_centres"], m["scf_kx"], m["scf_fem"])
 
 
-@pytest.mark.xfail(strict=True, reason="measured: -min DEM hoop / S 3.77 vs FEM at the same centres 4.14 (-8.9 %); "
-                   "carried to r = R 4.18 vs FEM edge 4.63 (-9.7 %): the elements next to the corner "
-                   "where the hole meets 'left'")
 def test_hole_compressive_scf_shear_fitted_closed():
     m = kirsch("shear", "hex-fitted", "closed")
     assert scf_ok(m, "cscf"), (m["cscf_dem"], m["cscf_fem_centres"], m["cscf_kx"], m["cscf_fem"])
