@@ -331,10 +331,14 @@ def _lame(size, **over):
                             dt_safety=sc.dem.dt_safety, k_layers=K_LAYERS, a=a, b=b, p=p, nu=nu))
 
 
-# tiny (a/d = 10, h = 0.1): measured 0.0644 (DEM vs exact and vs FEM); the DEM error is first order in d
-LAME_TINY_TOL = {"dem_vs_exact.interior.tensor.l2": ("<=", 0.08), "dem_vs_fem.interior.tensor.l2": ("<=", 0.08)}
-LAME_TOL = {"dem_vs_exact.interior.tensor.l2": ("<=", 0.03), "dem_vs_fem.interior.tensor.l2": ("<=", 0.03),
-            "fem_vs_exact.interior.tensor.l2": ("<=", 0.005), "load_resultant_err": ("<=", 0.01)}
+# hex-fitted lattice, closed surface (issue 12). tiny (a/d = 10, h = 0.1): measured interior 0.0198,
+# layer 0 0.0661, whole 0.0410; quick (a/d = 40): interior 0.0042, layer 0 0.0195, whole 0.0071 (hex
+# lattice with the paper's surface, before: interior (two layers left out) 0.0247, layer 0 0.46, whole 0.14)
+LAME_TINY_TOL = {"dem_vs_exact.interior.tensor.l2": ("<=", 0.03), "dem_vs_fem.interior.tensor.l2": ("<=", 0.03),
+                 "layer0.tensor_l2": ("<=", 0.10), "whole.tensor_l2": ("<=", 0.06)}
+LAME_TOL = {"dem_vs_exact.interior.tensor.l2": ("<=", 0.01), "dem_vs_fem.interior.tensor.l2": ("<=", 0.01),
+            "fem_vs_exact.interior.tensor.l2": ("<=", 0.005), "load_resultant_err": ("<=", 0.01),
+            "layer0.tensor_l2": ("<=", 0.04), "whole.tensor_l2": ("<=", 0.015)}
 
 
 # ----------------------------------------------------------------------------- kirsch
@@ -383,10 +387,10 @@ def _kirsch(size, **over):
     # SCF (load along y: peak hoop stress at (R, 0)): FEM at that point, DEM and FEM-at-DEM-points
     # from the same Kirsch-form fit
     scf_fem = float(fem_to_dem(res, np.array([[R * (1 + 1e-9), 1e-9]]))["stress"][0, 1] / S)
-    band = (layer >= 1) & (r <= R + 8 * d)
+    band = r <= R + 8 * d  # (the surface layer included: dem.surface closes its cells)
     scf_dem, _ = kirsch_fit(x, stt / S, R, band)
     scf_fem_fit, _ = kirsch_fit(x, ftt / S, R, band)
-    near = (hole_layer >= 1) & (hole_layer <= 3) & (layer >= 1) & (hole_layer == layer)
+    near = (hole_layer <= 3) & (hole_layer == layer)  # layers 0-3 around the hole, the surface included
     metrics = dict(scf_dem=scf_dem, scf_fem=scf_fem, scf_fem_fit=scf_fem_fit, scf_kirsch=3.0,
                    scf_heywood=analytic.heywood_scf(R, 2 * (g.bbox[3] - g.bbox[1])))
     metrics["scf_err"] = abs(scf_dem / scf_fem - 1)
@@ -420,15 +424,18 @@ def _kirsch(size, **over):
                 notes=["load along y (traction on 'top') so that the peak hoop stress at (R, 0) lies next to the "
                        "flat hex row of the 'bottom' symmetry edge (the hex 'left' edge is a staircase whose "
                        "half-bonded elements disturb the stress next to it)",
-                       "SCF_dem: Kirsch-form least-squares fit of the DEM hoop stress (elements off the surface "
-                       "within 8 d of the hole) evaluated at (R, 0); scf_fit_bias applies the same fit "
+                       "SCF_dem: Kirsch-form least-squares fit of the DEM hoop stress (elements within 8 d of the "
+                       "hole, its surface layer included) evaluated at (R, 0); scf_fit_bias applies the same fit "
                        "to the FEM sampled at the DEM centres; reference SCF_fem is the FEM at (0, R)",
-                       "hole_hoop_*: DEM vs FEM hoop stress over layers 1-3 around the hole"])
+                       "hole_hoop_*: DEM vs FEM hoop stress over layers 0-3 around the hole (0: its surface)"])
 
 
-# tiny (R/d = 6, h = 0.1): measured hole_hoop_l2 0.0489, scf_fit_bias 0.0180, scf_err 0.0028
-KIRSCH_TINY_TOL = {"hole_hoop_l2": ("<=", 0.06), "scf_fit_bias": ("<=", 0.025)}
-KIRSCH_TOL = {"scf_err": ("<=", 0.05), "hole_hoop_l2": ("<=", 0.05), "scf_fit_bias": ("<=", 0.02)}
+# hex-fitted, closed surface; layers 0-3 around the hole and the surface layer in the fit. tiny (R/d = 6,
+# h = 0.1): measured hole_hoop_l2 0.0521, scf_fit_bias 0.0127, scf_err 0.0214, layer 0 vs FEM 0.0771;
+# quick (R/d = 24): 0.0120, 0.0063, 0.0190, 0.0286
+KIRSCH_TINY_TOL = {"hole_hoop_l2": ("<=", 0.06), "scf_fit_bias": ("<=", 0.025), "layer0.tensor_l2": ("<=", 0.10)}
+KIRSCH_TOL = {"scf_err": ("<=", 0.05), "hole_hoop_l2": ("<=", 0.05), "scf_fit_bias": ("<=", 0.02),
+              "layer0.tensor_l2": ("<=", 0.05)}
 
 
 # ----------------------------------------------------------------------------- inclusion
@@ -483,9 +490,12 @@ def _inclusion(size):
                        "fem_vs_exact measures the finite-size effect"])
 
 
-# tiny (R/d = 5): inside_err_fem 0.0489 stiff, 0.0318 soft
-INCLUSION_TINY_TOL = {"stiff.inside_err_fem": ("<=", 0.06), "soft.inside_err_fem": ("<=", 0.06)}
-INCLUSION_TOL = {"stiff.inside_err_fem": ("<=", 0.05), "soft.inside_err_fem": ("<=", 0.05)}
+# hex-fitted (interface rows too), closed surface. tiny (R/d = 5): inside_err_fem 0.0339 stiff, 0.0186
+# soft, layer 0 vs FEM 0.0351 / 0.0304; quick (R/d = 10): 0.0200 / 0.0066, layer 0 0.0234 / 0.0193
+INCLUSION_TINY_TOL = {"stiff.inside_err_fem": ("<=", 0.06), "soft.inside_err_fem": ("<=", 0.06),
+                      "stiff.layer0.tensor_l2": ("<=", 0.06), "soft.layer0.tensor_l2": ("<=", 0.06)}
+INCLUSION_TOL = {"stiff.inside_err_fem": ("<=", 0.05), "soft.inside_err_fem": ("<=", 0.05),
+                 "stiff.layer0.tensor_l2": ("<=", 0.04), "soft.layer0.tensor_l2": ("<=", 0.04)}
 
 
 # ----------------------------------------------------------------------------- registry

@@ -16,6 +16,12 @@ from coupling.analytic import j2_path, von_mises
 
 from .registry import SCENES, Case, inclusion_scene, phase, region_radius, register
 
+#: the plastic cases keep the hex lattice and the paper's surface (issue 12): with the elastic
+#: cases' hex-fitted lattice and closed surface their bore and edge metrics measure where the
+#: fitted surface row sits (half a row inside the edge) and two of their tolerances fail
+#: (``python -m benchmarks.surface_plastic`` prints the before/after table)
+PAPER_SURFACE = dict(packing="hex", surface="bonded")
+
 
 def _periodic_path(mat, plane, kind, strain, factors, steps_per_segment, n_cells=6):
     """Drive a periodic cell along factors x strain; return (DEM macro stress, reference, sim)."""
@@ -150,7 +156,7 @@ def hill_setup(size):
     """(base scene, material, p_lim, spacing, ramp time T) of the ``hill-cylinder`` case."""
     from scene import load_scene, material
 
-    base = load_scene(SCENES / "lame.toml")
+    base = load_scene(SCENES / "lame.toml").with_(dem=PAPER_SURFACE)
     a, b = base.geometry.inner_radius, base.geometry.outer_radius
     mat = material("al", rho=2700.0, E=70e9, nu=0.3, yield_stress=250e6, hardening={"kind": "perfect"})
     plim = 2 / math.sqrt(3) * mat.yield_stress * math.log(b / a)
@@ -301,7 +307,7 @@ def _plastic_hole(size):
     from coupling import surface_layers
     from scene import BoundaryCondition, LoadingProgramme, load_scene, material
 
-    base = load_scene(SCENES / "kirsch.toml")
+    base = load_scene(SCENES / "kirsch.toml").with_(dem=PAPER_SURFACE)
     mat = material("steel", rho=7800.0, E=200e9, nu=0.3, yield_stress=250e6, hardening={"kind": "linear", "H": 2e9})
     S = 0.75 * mat.yield_stress          # past first yield (SCF ~3.3), below the net-section limit
     R = base.geometry.radius
@@ -361,7 +367,7 @@ def _plastic_inclusion(size):
     from coupling import fem_to_dem, intensity, surface_layers
     from scene import BoundaryCondition, LoadingProgramme
 
-    base = inclusion_scene(size, "stiff")      # the elastic case's quarter plate (5 R x 5 R) and rollers
+    base = inclusion_scene(size, "stiff").with_(dem=PAPER_SURFACE)  # the elastic case's plate and rollers
     R = region_radius(base)                    # 0.2 m as shipped
     mat, inc = _inclusion_materials()
     S = 0.85 * mat.yield_stress                # past first yield of both, below the lobe's spread to the edges

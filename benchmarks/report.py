@@ -117,7 +117,7 @@ def fig_kirsch(a, c):
     near = a["near"].astype(bool)
     th = np.degrees(np.arctan2(x[:, 1], x[:, 0]))
     S = c["params"].get("S", 1.0)
-    ax.plot(th[near], a["dem_stt"][near] / S, ".", ms=3, label="DEM, layers 1-3 around the hole")
+    ax.plot(th[near], a["dem_stt"][near] / S, ".", ms=3, label="DEM, layers 0-3 around the hole")
     ax.plot(th[near], a["fem_stt"][near] / S, "+", ms=3, label="FEM at the same points")
     ax.plot(np.degrees(a["ring_theta"]), a["ring_fem_tt"] / S, "-", label="FEM at r = R")
     ax.plot(np.degrees(a["ring_theta"]), a["ring_kirsch_tt"] / S, "k--", label="Kirsch (infinite plate, load along y)")

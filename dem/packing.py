@@ -112,7 +112,39 @@ def periodic_lattice(kind: str, width: float, height: float, d: float) -> Packin
     return p
 
 
-def fitted_lattice(shape, kind: str, d: float) -> Packing:
+def _row_along(line, d, offset):
+    """Generators on both sides of a polyline (shapely LineString): ``m = round(L/d)`` intervals
+    equally spaced in arclength, both ends included, each point moved by ``+-offset`` along the
+    line's normal there."""
+    L = line.length
+    m = max(1, int(round(L / d)))
+    pts = np.array([line.interpolate(k * L / m).coords[0] for k in range(m + 1)])
+    eps = 1e-6 * d
+    ahead = np.array([line.interpolate(min(L, k * L / m + eps)).coords[0] for k in range(m + 1)])
+    behind = np.array([line.interpolate(max(0.0, k * L / m - eps)).coords[0] for k in range(m + 1)])
+    tang = ahead - behind
+    tang /= np.linalg.norm(tang, axis=1)[:, None]
+    nrm = np.column_stack([-tang[:, 1], tang[:, 0]])
+    return np.vstack([pts + offset * nrm, pts - offset * nrm])
+
+
+def interface_lines(scene, d):
+    """The region boundaries that lie inside the domain (material interfaces), as shapely
+    LineStrings (for :func:`fitted_lattice`)."""
+    import shapely
+
+    if not scene.regions or scene.geometry.periodic:
+        return []
+    dom = scene.geometry.to_shapely(d / 8).boundary.buffer(1e-6 * d)
+    out = []
+    for reg in scene.regions:
+        rb = reg.shape.to_shapely(d / 8).boundary.difference(dom)
+        rb = shapely.line_merge(rb) if rb.geom_type == "MultiLineString" else rb
+        out += [g for g in shapely.get_parts(rb) if g.geom_type == "LineString" and g.length > 0.5 * d]
+    return out
+
+
+def fitted_lattice(shape, kind: str, d: float, interfaces=()) -> Packing:
     """A hex or square lattice of spacing ``d`` inside, a boundary-fitted surface layer (issue 12,
     cause (c): the staircase of a lattice on a curved or slanted edge).
 
@@ -125,12 +157,14 @@ def fitted_lattice(shape, kind: str, d: float) -> Packing:
     shape farther than ``0.8 d`` from every surface generator and farther than ``d/4`` from the
     boundary. Cells are the Voronoi cells of these generators clipped to the shape (as for
     random packings, :func:`dem.packing_random.voronoi_packing`): deep inside they are the
-    lattice's own cells, and the surface cells follow the true boundary. ``kind`` of the
+    lattice's own cells, and the surface cells follow the true boundary. ``interfaces``
+    (:func:`interface_lines`: region boundaries inside the domain) get a row on each side, half a
+    row off, so that the cells' faces lie on the material interface. ``kind`` of the
     result: ``"hex-fitted"`` or ``"square-fitted"`` (``surface()`` = the clipped cells)."""
     import shapely
     from scipy.spatial import cKDTree
 
-    from .packing_random import _tess_bounded
+    from .packing_random import tess_bounded
 
     if kind not in ("hex", "square"):
         raise SceneError(f"unknown lattice {kind!r}; allowed: ['hex', 'square']", "dem.packing")
@@ -166,6 +200,14 @@ def fitted_lattice(shape, kind: str, d: float) -> Packing:
     inside = shapely.contains_xy(poly, layer[:, 0], layer[:, 1])
     inside &= ~shapely.dwithin(boundary, shapely.points(layer), 0.25 * half_row)
     layer = layer[inside]
+    if len(interfaces):  # a row on each side of every material interface (its faces on the interface)
+        rows = np.vstack([_row_along(line, d, half_row) for line in interfaces])
+        ok = shapely.contains_xy(poly, rows[:, 0], rows[:, 1])
+        ok &= ~shapely.dwithin(boundary, shapely.points(rows), 0.5 * half_row)
+        rows = rows[ok]
+        if len(rows):
+            rows = rows[cKDTree(layer).query(rows, k=1)[0] > 0.6 * d]
+            layer = np.vstack([layer, rows])
     lat, _, _ = _lattice_points(kind, shape.bbox, d)
     keep = shapely.contains_xy(poly, lat[:, 0], lat[:, 1])
     lat = lat[keep]
@@ -176,7 +218,7 @@ def fitted_lattice(shape, kind: str, d: float) -> Packing:
     span = max(x1 - x0, y1 - y0)
 
     def tess(x):
-        return _tess_bounded(x, poly, boundary, span, 16 * d)
+        return tess_bounded(x, poly, boundary, span, 16 * d)
 
     return voronoi_packing(x, np.full(len(x), d), tess, poly.area, d, None, f"{kind}-fitted")
 
@@ -188,7 +230,7 @@ def make_packing(scene) -> Packing:
     if s.packing == "random":
         return random_packing(scene.geometry, d, s.dispersion, s.seed)
     if s.packing.endswith("-fitted"):
-        return fitted_lattice(scene.geometry, s.packing[:-len("-fitted")], d)
+        return fitted_lattice(scene.geometry, s.packing[:-len("-fitted")], d, interface_lines(scene, d))
     return lattice_packing(scene.geometry, s.packing, d)
 
 

@@ -255,7 +255,7 @@ def _clip(geoms, poly, tile):
     return out
 
 
-def _tess_bounded(x, poly, prep_boundary, span, tile):
+def tess_bounded(x, poly, prep_boundary, span, tile):
     import shapely
     from scipy.spatial import Voronoi
 
@@ -374,7 +374,7 @@ def random_packing(shape, d: float, dispersion: float = 0.2, seed: int = 0, *, l
         span = max(x1 - x0, y1 - y0)
 
         def tess(x):
-            return _tess_bounded(x, poly, boundary, span, 16 * dmax)
+            return tess_bounded(x, poly, boundary, span, 16 * dmax)
 
         def relax(x, t):
             c = t["centroid"]

@@ -97,7 +97,7 @@ def test_volumetric_kernel_matches_reference(random_sim):
     kin = s.kin.copy()
     kin[:, 2:4] = du
     dm = np.zeros(sim.n)
-    K.volumetric(kin, m.topo, m.elem.clist, np.zeros((2, 2)), m.periodic, s.bf, dm)
+    K.volumetric(kin, m.topo, m.elem, np.zeros((2, 2)), m.periodic, s.bf, dm)
     p = sim.packing
     dr = np.einsum("ij,ij->i", du[p.bj] - du[p.bi], s.bf[:, :2])
     r0 = np.linalg.norm(p.bond_vectors(), axis=1)
@@ -122,7 +122,7 @@ def test_serial_volumetric_scatter_matches_gather(random_sim):
     m, s = sim.model, sim.state
     assert s.dm_ready
     ref = np.zeros(sim.n)
-    K.volumetric(s.kin, m.topo, m.elem.clist, np.zeros((2, 2)), m.periodic, s.bf, ref)
+    K.volumetric(s.kin, m.topo, m.elem, np.zeros((2, 2)), m.periodic, s.bf, ref)
     assert np.abs(ref).max() > 0
     assert np.allclose(s.dm, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
