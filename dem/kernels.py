@@ -123,6 +123,19 @@ Step = namedtuple("Step", ["load", "dt", "damp_local", "damp_visc", "max_step", 
 
 
 @njit(inline="always")
+def _rel_du(k, adj_nb, kin, uxi, uyi, adj_o, dH, periodic):
+    """The neighbour of adjacency entry k (unsigned) and its displacement increment relative to
+    the element's (``uxi``, ``uyi``), periodic image included: (j, ux, uy)."""
+    j = np.uint64(adj_nb[k])
+    ux = kin[j, K_DUX] - uxi
+    uy = kin[j, K_DUY] - uyi
+    if periodic:
+        ux += dH[0, 0] * adj_o[k, 0] + dH[0, 1] * adj_o[k, 1]
+        uy += dH[1, 0] * adj_o[k, 0] + dH[1, 1] * adj_o[k, 1]
+    return j, ux, uy
+
+
+@njit(inline="always")
 def _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf):
     acc = 0.0
     i = np.uint64(i)  # (unsigned indices: no wraparound code, see _pair)
@@ -130,12 +143,7 @@ def _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf):
     uyi = kin[i, K_DUY]
     for ks in range(adj_ptr[i], adj_ptr[i + np.uint64(1)]):
         k = np.uint64(ks)
-        j = np.uint64(adj_nb[k])
-        ux = kin[j, K_DUX] - uxi
-        uy = kin[j, K_DUY] - uyi
-        if periodic:
-            ux += dH[0, 0] * adj_o[k, 0] + dH[0, 1] * adj_o[k, 1]
-            uy += dH[1, 0] * adj_o[k, 0] + dH[1, 1] * adj_o[k, 1]
+        _, ux, uy = _rel_du(k, adj_nb, kin, uxi, uyi, adj_o, dH, periodic)
         b = np.uint64(adj_b[k])
         acc += adj_f[k, AF_W] * adj_f[k, AF_SIGN] * (bf[b, BF_NX] * ux + bf[b, BF_NY] * uy)
     return acc
@@ -155,12 +163,7 @@ def _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf):
     uyi = kin[e, K_DUY]
     for ks in range(adj_ptr[e], adj_ptr[e + np.uint64(1)]):
         k = np.uint64(ks)
-        j = np.uint64(adj_nb[k])
-        ux = kin[j, K_DUX] - uxi
-        uy = kin[j, K_DUY] - uyi
-        if periodic:
-            ux += dH[0, 0] * adj_o[k, 0] + dH[0, 1] * adj_o[k, 1]
-            uy += dH[1, 0] * adj_o[k, 0] + dH[1, 1] * adj_o[k, 1]
+        _, ux, uy = _rel_du(k, adj_nb, kin, uxi, uyi, adj_o, dH, periodic)
         b = np.uint64(adj_b[k])
         nx = bf[b, BF_NX]
         ny = bf[b, BF_NY]

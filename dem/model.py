@@ -284,6 +284,9 @@ def build_model(scene, packing: Packing) -> Model:
     wv = (Keff[owner_s] * adj_q * St[adj_b] / r0[adj_b])[:, None] * np.column_stack(
         [tgo[:, 0] * ndir[:, 0] + tgo[:, 2] * ndir[:, 1], tgo[:, 2] * ndir[:, 0] + tgo[:, 1] * ndir[:, 1]])
     adj_wk = np.sum(wv * ndir, axis=1)
+    # closed cells: the paper's weight K_eff q S / (V r0), computed as before (the same float32 values)
+    closed_cell = surface.cslot[owner_s] < 0
+    adj_wk[closed_cell] = (Keff[owner_s] * adj_q * St[adj_b] / (V[owner_s] * r0[adj_b]))[closed_cell]
     # cells their bonds do not close: both parts in double precision in adj_t (their weights can be
     # large and of both signs), none in adj_f
     open_ = surface.cslot[owner_s] >= 0
