@@ -31,8 +31,8 @@ tensor error 46 %). Every element with ``|T_i / V_i - I| > CLOSED_RTOL`` gets, b
   (tests/test_dem_stability.py); the slaved rotation keeps it (see ``Model.critical_dt``).
 
 So a homogeneous strain is an exact equilibrium of a finite body, surface elements included
-(tests/test_dem_surface.py: every interior element within 1e-6 of Hooke's law, every surface
-element within 2.3e-6, hex, square and random packings, both plane states).
+(tests/test_dem_surface.py: every element, surface included, within 1e-6 of Hooke's law at a
+strain of 3e-7 (at most 9.6e-7), hex, square and random packings, both plane states).
 """
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ A homogeneous strain is an exact equilibrium of a finite DEM body only if the el
 bonds do not close their cell get the right volumetric term, the right average stress and the
 moment of their open faces (:mod:`dem.surface`). Each test applies a homogeneous state through
 boundary conditions on a finite square (no periodic cell) and compares every element's stress
-with Hooke's law; the strain is small (1e-7) so that the geometric nonlinearity of the DEM
+with Hooke's law; the strain is small (3e-7) so that the geometric nonlinearity of the DEM
 (bond normals follow the motion, O(strain) relative) stays below the tolerance.
 """
 import numpy as np
@@ -16,11 +16,11 @@ from scene import scene_from_dict
 
 E_MOD, NU = 70e9, 0.3
 TOL = 1e-6
-#: surface elements: the issue asks 1e-6; measured 0.65-2.2e-6 over these 18 cases (worst: hex,
-#: biaxial, plane stress), the interior 1.1-7.9e-7. Not yet explained (single-precision bond
-#: constants, 6e-8 relative, amplified by T^-1 of the corner cells, is the candidate); the
-#: ceiling states the measured floor rather than the asked one.
-TOL_SURFACE = 3e-6
+#: the strain: measured over these 18 cases, at 1e-7 the surface elements were 0.5-2.3e-6 off (the
+#: round-off of the incremental bond lengths, ~1e-16 of 0.02 m against ~1e-13 m per step, which
+#: the least-squares fit of an open cell amplifies; double-precision bond constants changed
+#: nothing), at 3e-7 at most 9.6e-7 (interior 5.6e-7); the geometric nonlinearity grows as the
+#: strain (1.3e-4 at 1e-4 in shear)
 STRAINS = {"uniaxial": (3e-7, 0.0, 0.0), "shear": (0.0, 0.0, 3e-7), "biaxial": (3e-7, -1.5e-7, 0.0)}
 
 
@@ -73,11 +73,11 @@ def affine_run(packing, plane, E, surface="closed"):
 @pytest.mark.parametrize("load", sorted(STRAINS))
 @pytest.mark.parametrize("packing", ["hex", "square", "random"])
 def test_patch_prescribed_surface(packing, load, plane):
-    """Affine displacements on all surface elements: every interior element within 1e-6 of
-    Hooke's law, every surface element within 3e-6 (see ``TOL_SURFACE``)."""
+    """Affine displacements on all surface elements: every element, surface included, within
+    1e-6 of Hooke's law."""
     err, surf = affine_run(packing, plane, STRAINS[load])
     print(f"{packing} {load} {plane}: surface {err[surf].max():.3g}, interior {err[~surf].max():.3g}")
-    assert err[surf].max() <= TOL_SURFACE, f"surface {err[surf].max():.3g}"
+    assert err[surf].max() <= TOL, f"surface {err[surf].max():.3g}"
     assert err[~surf].max() <= TOL, f"interior {err[~surf].max():.3g}"
 
 
