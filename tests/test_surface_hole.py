@@ -86,10 +86,10 @@ def test_hole_checks_fail_with_bonded_hex(far):
     assert not scf_ok(m), (m["scf_dem"], m["scf_fem_centres"], m["scf_kx"], m["scf_fem"])
 
 
-INCLUSION_MISS = {"stiff": "measured in2/in1/out1/out2 3.9/10.3/8.8/3.7 % (R/d = 20: 4.6/10.3/10.0/3.4 %): the cells "
-                           "that straddle the interface (material by centre) miss and do not converge",
-                  "soft": "measured in2/in1/out1/out2 3.4/11.0/13.1/5.1 % (R/d = 20: 5.8/15.4/11.9/4.6 %): the cells "
-                          "that straddle the interface (material by centre) miss and do not converge"}
+INCLUSION_MISS = {"stiff": "measured in2/in1/out1/out2 3.9/12.4/10.5/2.8 % (interface rows fitted): the first element "
+                           "layer on each side of the interface misses",
+                  "soft": "measured in2/in1/out1/out2 1.7/11.7/10.6/3.1 % (interface rows fitted): the first element "
+                          "layer on each side of the interface misses"}
 
 
 @pytest.mark.parametrize("contrast", [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=INCLUSION_MISS[c]))

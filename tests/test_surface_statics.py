@@ -147,9 +147,9 @@ def row_errors(sim, comps=(1,), **kw):
 
 #: with ``surface = "closed"`` the rotations of open cells are slaved to their neighbourhood
 #: (dem.surface), so their moment is not balanced and ``sym(T^-1 R)`` is not ``T^-1 R``: the rows
-#: whose ends are free open cells (the clamped block) miss by 0.7-1.1 % (measured at the final
+#: whose ends are free open cells (the clamped block) miss by up to 1.1 % (measured at the final
 #: surface commit); the identity holds for rows without such cells (the rollers block)
-SLAVED = "measured 0.7-1.1 %: rows with free open cells at their ends, slaved rotations (dem.surface)"
+SLAVED = "measured up to 1.1 %: rows with free open cells at their ends, slaved rotations (dem.surface)"
 CASES = [pytest.param(pk, sf, sup, marks=pytest.mark.xfail(strict=True, reason=SLAVED))
          if (sf, sup) == ("closed", "clamped") else (pk, sf, sup)
          for pk in ("hex", "square") for sf in ("bonded", "closed") for sup in ("rollers", "clamped")]
