@@ -1,12 +1,14 @@
 """Per-layer stress errors of the Lame cylinder for the two surface treatments (issue 12).
 
-``python -m benchmarks.surface_layers [--size quick] [--packings hex,random] [--out FILE.json]``
+``python -m benchmarks.surface_layers [--size quick] [--packings hex,hex-fitted,random] [--qe-scale 0]
+[--out FILE.json]``
 runs the verify suite's Lame scene (quarter annulus a = 0.5 m, b = 1 m, p = 100 MPa, plane
 strain, nu = 0.3) with ``dem.surface = "bonded"`` (the paper's (5) and volumetric term over the
 bonds) and ``"closed"`` (:mod:`dem.surface`), and prints, against the closed form, the tensor
 error of surface layers 0-3 (0: the surface), of the whole body, the worst element of layers 0
 and 1, and the bore's mean sigma_rr / -p and sigma_tt / exact over its surface elements. This is
-a study, not a test: docs/model.md#surface-elements quotes its output.
+a study, not a test: docs/model.md#surface-elements quotes its output (``--qe-scale`` sets
+:data:`dem.surface.QE_SCALE`, the external face's lever, for the measurement quoted there).
 """
 from __future__ import annotations
 
@@ -45,9 +47,14 @@ def run(size="quick", packing="hex", surface="bonded"):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", default="quick", choices=["tiny", "quick", "full"])
-    ap.add_argument("--packings", default="hex,random")
+    ap.add_argument("--packings", default="hex,hex-fitted,random")
+    ap.add_argument("--qe-scale", type=float, default=None, help="dem.surface.QE_SCALE (default: as shipped)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
+    if args.qe_scale is not None:
+        import dem.surface
+
+        dem.surface.QE_SCALE = args.qe_scale
     rows = [run(args.size, pk, sf) for pk in args.packings.split(",") for sf in ("bonded", "closed")]
     for r in rows:
         print(f"{r['packing']:7s} {r['surface']:7s} N={r['elements']:6d} layers 0-3 "

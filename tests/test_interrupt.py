@@ -202,6 +202,7 @@ def test_interrupt_between_output_times_then_resume(tmp_path, monkeypatch):
     numba.set_num_threads(1)
     try:
         sc = small(dem={"output_interval": 2.5e-4, "equilibrium_tol": 1e-5})
+        before = signal.getsignal(signal.SIGINT)  # (SIG_IGN when the tests run as a background job)
         n_out = round(2.5e-4 / Simulation(sc).dt)  # steps between output times
         full = run_scene(sc, tmp_path / "full", progress=False, chunk=n_out // 4)
         real = Simulation.advance
@@ -222,7 +223,7 @@ def test_interrupt_between_output_times_then_resume(tmp_path, monkeypatch):
         entries = read_pvd(part / "dem.pvd")
         t_int = e.value.sim.state.t
         assert entries[-1][0] == t_int and abs(t_int / 2.5e-4 - round(t_int / 2.5e-4)) > 0.1  # off the grid
-        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
+        assert signal.getsignal(signal.SIGINT) is before  # handlers restored
 
         res = run_scene(sc, part, progress=False, resume=part / "checkpoint.npz", chunk=n_out // 4)
         assert res.state.step == full.state.step and np.array_equal(res.state.kin, full.state.kin)
