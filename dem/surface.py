@@ -62,11 +62,13 @@ def volumetric_amplification(surface, tg, V):
 #: lattices), below every open cell (>= 0.17) and every random cell
 CLOSED_RTOL = 1e-6
 #: the external face's lever as a fraction of the closed-cell trace rule (see the module docstring).
-#: Measured on the Lame cylinder (verify's quick scene, ``python -m benchmarks.surface_layers``):
-#: the layer-0 tensor error is 7.8 / 10.5 / 13.7 / 19.0 % (random packing) and 24.0 / 25.8 / 27.8 /
-#: 31.3 % (hex) for 0 / 0.5 / 1 / 2: the face's traction, known exactly but located on the
-#: boundary, pulls the fit away from the element's centre. So the face enters only where the
-#: bonds alone cannot fix the stress (SINGULAR).
+#: Measured on the Lame cylinder (verify's quick scene, ``python -m benchmarks.surface_layers
+#: --qe-scale Q``), layer-0 tensor error for Q = 0 / 0.5 / 1 / 2: random packing 7.6 / 10.4 / 13.6 /
+#: 19.1 %, hex 22.6 / 24.3 / 26.5 / 30.1 %, but hex-fitted 1.95 / 1.40 / 1.20 / 1.12 % (whole body
+#: 0.71 % at 0, 0.54 % at 1). The face's traction, known exactly but located on the boundary, pulls
+#: the fit away from the centre of a clipped random cell or a staircase cell; a fitted row sits at a
+#: fixed distance from its face and gains from it. 0 (the face only where the bonds alone cannot
+#: fix the stress, SINGULAR) is the choice the suite's figures were measured with.
 QE_SCALE = 0.0
 #: smallest eigenvalue of T_i / V below which the volumetric gradient also uses the face
 SINGULAR = 0.05
