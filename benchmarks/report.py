@@ -323,6 +323,22 @@ def load_summary(path) -> dict:
     return s
 
 
+def _layer_table(m):
+    """Markdown rows of the per-surface-layer errors (``[prefix]layer<k>.tensor_l2`` and
+    ``.worst``, layer 0 the surface) of a case's metrics, shown beside its gated metrics."""
+    prefixes = sorted({k[:k.index("layer")] for k in m if k.endswith(".tensor_l2") and "layer" in k
+                       and k[k.index("layer") + 5:k.index(".tensor_l2")].isdigit()})
+    out = []
+    for pre in prefixes:
+        ks = sorted(int(k[len(pre) + 5:-len(".tensor_l2")]) for k in m
+                    if k.startswith(pre + "layer") and k.endswith(".tensor_l2") and k[len(pre) + 5:-10].isdigit())
+        out += ["", f"Surface layers{' (' + pre.rstrip('.') + ')' if pre else ''} (0: the surface):", "",
+                "| layer | tensor error | worst element |", "|---|---|---|"]
+        out += [f"| {k} | {_fmt(m.get(f'{pre}layer{k}.tensor_l2'))} | {_fmt(m.get(f'{pre}layer{k}.worst'))} |"
+                for k in ks]
+    return out
+
+
 def _tol(op, tol):
     if op == "in" and isinstance(tol, (list, tuple)):
         return f"in [{_fmt(tol[0])}, {_fmt(tol[1])}]"
@@ -361,6 +377,7 @@ def render(out_dir) -> dict:
         for k, (op, tol) in c.get("tolerances", {}).items():
             ok = "yes" if c["checks"].get(k) else "NO"
             md.append(f"| {k} | {_fmt(c['metrics'].get(k))} | {_tol(op, tol)} | {ok} |")
+        md += _layer_table(c.get("metrics", {}))
         others = [k for k in c.get("metrics", {}) if k not in c.get("tolerances", {})]
         if others:
             md += ["", "<details><summary>all metrics</summary>", "", "| metric | value |", "|---|---|"]

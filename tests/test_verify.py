@@ -121,6 +121,11 @@ def test_verify_main_exit_codes_and_outputs(tmp_path, capsys):
         assert key in c
     assert rc == (0 if s["passed"] else 1)
     assert (out / "report.md").exists() and (out / "lame.npz").exists() and (out / "verify.pvd").exists()
+    # the surface layers next to the gated metrics (issue 12): layer 0 to 3, with their measured values
+    md = (out / "report.md").read_text()
+    assert "Surface layers (0: the surface):" in md
+    for k in range(4):
+        assert f"| {k} | {report._fmt(c['metrics'][f'layer{k}.tensor_l2'])} |" in md
     html = (out / "report.html").read_text()
     assert "data:image/png;base64," in html
     # deliberately broken tolerance -> exit code 1; baseline comparison flags the regression
