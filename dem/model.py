@@ -192,7 +192,11 @@ class Model:
 
         Over the test's 48 cases (hex, square, random; nu in {-0.99, 0, 0.3, 0.499}; plane strain
         and stress; alpha 0 and 0.7) the estimate is 0.866-0.982 of the measured stable step, in
-        the larger runs 0.83-0.99.
+        the larger runs 0.83-0.99. With ``dem.surface = "closed"`` and the fitted lattices as well
+        (133 cases, hex-fitted added, both surface treatments) 0.757-0.991: the open cells' P-wave
+        speed takes the volumetric modulus times sqrt(vol_amp) (:meth:`_closed_cp`), fitted
+        lattices the P-wave constant 1.15, and a bond between two cells whose rotations are
+        slaved 0.43 r/c_s (no rotational mode).
 
         The pair-wise baseline and the lagged (paper's) mean-stress scheme keep the former
         estimate ``min(0.35 r/c_s, 1.4 r/c_p) / (1 + alpha)`` with r the shortest of the bond
