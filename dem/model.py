@@ -273,30 +273,28 @@ def build_model(scene, packing: Packing) -> Model:
     owner_s = owner[order]
     bvec = packing.bond_vectors()
     r0 = np.linalg.norm(bvec, axis=1)
-    # volumetric weights Keff (q S / r) T^-1 n_dir (dem.surface: T^-1 = I / V on closed cells),
-    # split into the normal part (along the direction to the neighbour) and the tangential part
-    # (along t = (-ny, nx) of the bond normal n from its i to its j)
     closed = dem.surface == "closed"
     if closed and (not many_body or dem.mean_stress == "lagged"):
         raise SceneError(f"dem.surface = 'closed' needs the many-body model with the stable mean-stress scheme, got "
                          f"model {dem.model!r}, mean_stress {dem.mean_stress!r}; use surface = 'bonded'",
                          "dem.surface")
     surface, tg = build_surface(packing, t, V, Keff, enabled=closed)
-    nb_ = bvec[adj_b] / r0[adj_b, None]
-    ndir = adj_sg[:, None] * nb_
-    tgo = tg[owner_s]
-    wv = (Keff[owner_s] * adj_q * St[adj_b] / r0[adj_b])[:, None] * np.column_stack(
-        [tgo[:, 0] * ndir[:, 0] + tgo[:, 2] * ndir[:, 1], tgo[:, 2] * ndir[:, 0] + tgo[:, 1] * ndir[:, 1]])
-    adj_wk = np.sum(wv * ndir, axis=1)
-    # closed cells: the paper's weight K_eff q S / (V r0), computed as before (the same float32 values)
-    closed_cell = surface.cslot[owner_s] < 0
-    adj_wk[closed_cell] = (Keff[owner_s] * adj_q * St[adj_b] / (V[owner_s] * r0[adj_b]))[closed_cell]
-    # cells their bonds do not close: both parts in double precision in adj_t (their weights can be
-    # large and of both signs), none in adj_f
+    # volumetric weights: the paper's K_eff q S / (V r0) on closed cells; on the cells their bonds do
+    # not close (dem.surface) none in adj_f, and in adj_t, in double precision (they can be large and
+    # of both signs), the least-squares weight w = K_eff (q S / r0) T^-1 n_dir split into its part along
+    # the bond normal n (from the bond's i to its j) and along t = (-ny, nx)
     open_ = surface.cslot[owner_s] >= 0
-    adj_t = np.column_stack([adj_wk * adj_sg, wv[:, 1] * nb_[:, 0] - wv[:, 0] * nb_[:, 1]]) * open_[:, None]
-    adj_t = adj_t if closed else np.zeros((0, 2))  # (read only for the corrected cells)
-    adj_wk = np.where(open_, 0.0, adj_wk)
+    adj_wk = np.where(open_, 0.0, Keff[owner_s] * adj_q * St[adj_b] / (V[owner_s] * r0[adj_b]))
+    adj_t = np.zeros((2 * nb if closed else 0, 2))  # (read only for the corrected cells)
+    if closed:
+        k = np.flatnonzero(open_)
+        nb_ = bvec[adj_b[k]] / r0[adj_b[k], None]
+        ndir = adj_sg[k, None] * nb_
+        tgo = tg[surface.cslot[owner_s[k]]]
+        wv = (Keff[owner_s[k]] * adj_q[k] * St[adj_b[k]] / r0[adj_b[k]])[:, None] * np.column_stack(
+            [tgo[:, 0] * ndir[:, 0] + tgo[:, 2] * ndir[:, 1], tgo[:, 2] * ndir[:, 0] + tgo[:, 1] * ndir[:, 1]])
+        adj_t[k, 0] = wv[:, 0] * nb_[:, 0] + wv[:, 1] * nb_[:, 1]
+        adj_t[k, 1] = wv[:, 1] * nb_[:, 0] - wv[:, 0] * nb_[:, 1]
     slot = np.empty((nb, 2), dtype=np.int64)
     slot[adj_b, (adj_sg < 0).astype(np.int64)] = np.arange(2 * nb)
     rev = np.where(adj_sg > 0, slot[adj_b, 1], slot[adj_b, 0])

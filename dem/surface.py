@@ -47,15 +47,17 @@ Surface = namedtuple("Surface", ["cslot", "clist", "tinv", "qn", "kinv"])
 
 
 def volumetric_amplification(surface, tg, V):
-    """Per element ``V lambda_max(Tg^-1)`` (1 on closed cells): how much the least-squares
-    volumetric weights amplify the element's response to its neighbours' motion (hex corner
-    cells 6, edge cells 2). :meth:`dem.model.Model.critical_dt` uses it."""
+    """Per element ``V lambda_max(Tg^-1)`` (1 on closed cells; ``tg`` the inverses of the
+    corrected elements, :func:`build_surface`): how much the least-squares volumetric weights
+    amplify the element's response to its neighbours' motion (hex corner cells 6, edge cells 2).
+    :meth:`dem.model.Model.critical_dt` uses it."""
     amp = np.ones(len(V))
     c = surface.clist
     if len(c):
-        a, b, e = tg[c, 0], tg[c, 1], tg[c, 2]
+        a, b, e = tg[:, 0], tg[:, 1], tg[:, 2]
         amp[c] = np.maximum(1.0, V[c] * (0.5 * (a + b) + np.sqrt(0.25 * (a - b) ** 2 + e * e)))
     return amp
+
 
 #: relative size of T_i - V I above which an element is corrected: above the single-precision
 #: rounding of q and S t that T is built from (measured up to 8e-9 on hex, 4.5e-8 on square
@@ -102,14 +104,13 @@ def closure(packing, thickness):
 
 def build_surface(packing, thickness, V, Keff, enabled=True):
     """The :class:`Surface` bundle and the volumetric-weight matrices of the corrected elements:
-    ``(surface, Tg_inv)`` with ``Tg_inv`` (N, 3) the inverse used by the volumetric gradient
-    (``V^-1 I`` where the cell is closed). ``enabled`` false (``dem.surface = "bonded"``, the
+    ``(surface, Tg_inv)`` with ``Tg_inv`` (M, 3) [xx, yy, xy], row c the inverse the volumetric
+    gradient of element ``clist[c]`` uses. ``enabled`` false (``dem.surface = "bonded"``, the
     paper's formulas): no element is corrected."""
     n = packing.n
     if not enabled:
-        tg = np.tile(np.array([1.0, 1.0, 0.0]), (n, 1)) / V[:, None]
         z = np.zeros((0, 3))
-        return Surface(np.full(n, -1, np.int32), np.zeros(0, np.int32), z, np.zeros((0, 2)), np.zeros(0)), tg
+        return Surface(np.full(n, -1, np.int32), np.zeros(0, np.int32), z, np.zeros((0, 2)), np.zeros(0)), z.copy()
     T, A = closure(packing, thickness)
     Tn = T / V[:, None, None]
     dev = np.abs(Tn - np.eye(2)).max(axis=(1, 2))
@@ -130,9 +131,7 @@ def build_surface(packing, thickness, V, Keff, enabled=True):
     qe *= np.where(weak, 1.0, QE_SCALE)
     Te = Tc + (qe * La)[:, None, None] * ne[:, :, None] * ne[:, None, :]
     tinv = _sym_inv(Te)
-    Tg = np.where(weak[:, None, None], Te, Tc)
-    tg = np.tile(np.array([1.0, 1.0, 0.0]), (n, 1)) / V[:, None]
-    tg[clist] = _sym_inv(Tg)
+    tg = _sym_inv(np.where(weak[:, None, None], Te, Tc))
     surf = Surface(cslot, clist, np.ascontiguousarray(tinv), np.ascontiguousarray(qe[:, None] * ne),
                    np.ascontiguousarray(1.0 / Keff[clist]))
     return surf, tg
