@@ -192,9 +192,9 @@ def volumetric(kin, topo, el, dH, periodic, bf, dm):
     ``dr_ij`` is this step's relative displacement increment projected on the bond normal of
     the last bonds pass (``bf[b, BF_NX:BF_NY + 1]``, times the entry's sign ``adj_f[k, AF_SIGN]``):
     exact to first order in the increment, no square root. ``adj_f[k, AF_W]`` holds
-    K_eff,i q_ij S_ij / (V_i r0_ij) (on cells their bonds do not close, ``clist``, the normal
-    part of the least-squares weight, and :func:`_vol_t` adds the tangential part,
-    :mod:`dem.surface`); ``adj_o`` the signed periodic image of the neighbour."""
+    K_eff,i q_ij S_ij / (V_i r0_ij), zero on the cells their bonds do not close (``el.clist``,
+    :mod:`dem.surface`), whose term and slaved rotation :func:`_open_cells` computes from their
+    least-squares weights; ``adj_o`` the signed periodic image of the neighbour."""
     adj_ptr = topo.adj_ptr
     adj_b = topo.adj_b
     adj_nb = topo.adj_nb
@@ -675,7 +675,7 @@ def _trial_of(e, ax, ay, axy, acc, tp):
     syy = (acc[e, 1] + ay) * vi
     sxy = (acc[e, 2] + axy) * vi
     if cslot[e] >= 0:  # a cell its bonds do not close (dem.surface): gathered again, with its face
-        r = gather(e, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, False, Mi, Mi, bst)
+        r = gather(e, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, False, Mi, mt, bst)
         sxx, syy, sxy = average_stress(e, r, fext[e, 0] * load, fext[e, 1] * load, fixmask[e], Vinv, cslot, tinv,
                                        qn)
     trial_stress(e, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
