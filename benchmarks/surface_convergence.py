@@ -55,26 +55,34 @@ def lame_run_scene(across, nu=0.3, plane="strain", packing="hex-fitted", surface
     return quasi_static(sc, TRANSITS, spacing=spacing, packing=packing, surface=surface)
 
 
-def run(across, nu=0.3, plane="strain", packing="hex-fitted", surface="closed"):
-    """One DEM run against the closed form: a flat dict of settings and errors."""
+def lame_errors(sc):
+    """Run the Lame scene ``sc`` (DEM) and compare it with the closed form: (simulation, wall time
+    in s, surface layer of each element, errors: per-layer :func:`benchmarks.registry.layer_metrics`
+    and ``whole.tensor_l2``)."""
     from benchmarks.registry import layer_metrics, run_dem
     from coupling import analytic, compare, surface_layers
 
-    sc = lame_run_scene(across, nu, plane, packing, surface)
     g = sc.geometry
-    a, b = g.inner_radius, g.outer_radius
     p = [bc for bc in sc.bcs if bc.kind == "pressure"][0].values["p"]
     sim, wall = run_dem(sc)
     x, s, w = sim.packing.x, sim.stress(), sim.packing.area
-    exact = analytic.lame(x, a, b, p, nu, plane)
+    exact = analytic.lame(x, g.inner_radius, g.outer_radius, p, sc.materials[0].nu, sc.physics.plane)
     layer = surface_layers(sim.packing)
+    err = layer_metrics(s, exact, w, layer)
+    err["whole.tensor_l2"] = float(compare(s, exact, w)["all.tensor.l2"])
+    return sim, wall, layer, err
+
+
+def run(across, nu=0.3, plane="strain", packing="hex-fitted", surface="closed"):
+    """One DEM run against the closed form: a flat dict of settings and errors."""
+    sc = lame_run_scene(across, nu, plane, packing, surface)
+    sim, wall, _, err = lame_errors(sc)
     out = dict(across=int(across), nu=float(nu), plane=plane, packing=packing, surface=surface,
                spacing=float(sc.dem.spacing), elements=int(sim.n), wall_s=float(wall),
                cpu_s=float(getattr(sim, "cpu_s", float("nan"))), steps=int(sim.state.step),
                unbalanced_ratio=float(sim.unbalanced_ratio),
                settled=bool(sim.unbalanced_ratio < sc.dem.equilibrium_tol))
-    out.update(layer_metrics(s, exact, w, layer))
-    out["whole.tensor_l2"] = float(compare(s, exact, w)["all.tensor.l2"])
+    out.update(err)
     return out
 
 

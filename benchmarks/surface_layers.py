@@ -20,25 +20,21 @@ import numpy as np
 
 def run(size="quick", packing="hex", surface="bonded"):
     from benchmarks.cases import lame_scene
-    from benchmarks.registry import layer_metrics, run_dem
-    from coupling import analytic, compare, polar, surface_layers
+    from benchmarks.surface_convergence import lame_errors
+    from coupling import analytic, polar
 
     sc = lame_scene(size)
     sc = sc.with_(dem=dict(packing=packing, surface=surface, dispersion=0.2, seed=0))
-    sim, wall = run_dem(sc)
+    sim, wall, layer, err = lame_errors(sc)
     g = sc.geometry
     a, b = g.inner_radius, g.outer_radius
     p = [bc for bc in sc.bcs if bc.kind == "pressure"][0].values["p"]
-    x, s, w = sim.packing.x, sim.stress(), sim.packing.area
-    exact = analytic.lame(x, a, b, p, sc.materials[0].nu, sc.physics.plane)
-    layer = surface_layers(sim.packing)
-    out = dict(packing=packing, surface=surface, size=size, elements=sim.n, wall_s=wall)
-    out.update(layer_metrics(s, exact, w, layer))
-    out["whole.tensor_l2"] = compare(s, exact, w)["all.tensor.l2"]
+    x, s = sim.packing.x, sim.stress()
+    out = dict(packing=packing, surface=surface, size=size, elements=sim.n, wall_s=wall, **err)
     r = np.hypot(x[:, 0], x[:, 1])
     bore = (layer == 0) & (r < a + 0.5 * sc.dem.spacing)
     srr, stt, _ = polar(s, x)
-    err, ett = analytic.lame_polar(r, a, b, p)
+    _, ett = analytic.lame_polar(r, a, b, p)
     out["bore.srr_over_minus_p"] = float(np.mean(srr[bore]) / -p)
     out["bore.stt_over_exact"] = float(np.mean(stt[bore] / ett[bore]))
     return out
