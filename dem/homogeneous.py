@@ -77,3 +77,59 @@ def apparent_constants(mat, kind="hex", plane="strain", n_dirs=12, **kw):
     return dict(C=C, theta=th, E=E, nu=nu, E_mean=float(E.mean()), nu_mean=float(nu.mean()),
                 E_spread=float(np.ptp(E) / abs(E.mean())),
                 nu_spread=float(np.ptp(nu) / max(abs(nu.mean()), 1e-300)))
+
+
+def hooke_strain(mat, plane, sigma):
+    """In-plane strain [exx, eyy, exy] (tensor shear) of the in-plane stress ``sigma`` = [sxx, syy,
+    sxy] for the plane state (plane strain: szz = nu (sxx + syy); plane stress: szz = 0), and that
+    szz."""
+    sxx, syy, sxy = sigma
+    E, nu, G = mat.E, mat.nu, mat.G
+    if plane == "strain":
+        szz = nu * (sxx + syy)
+    else:
+        szz = 0.0
+    exx = (sxx - nu * (syy + szz)) / E
+    eyy = (syy - nu * (sxx + szz)) / E
+    return np.array([exx, eyy, sxy / (2.0 * G)]), szz
+
+
+def first_break(mat, sigma, lam_max, kind="hex", plane="strain", n_cells=6, steps=1200, packing=None, chunk=25,
+                **dem):
+    """Drive a periodic cell of ``mat`` (a material with a fracture criterion) along the strain of
+    the homogeneous stress path ``lambda * sigma`` (``sigma`` = [sxx, syy, sxy], Pa; lambda from 0
+    to ``lam_max`` over ``steps`` steps) until the first bond breaks.
+
+    Returns a dict: ``lam`` (the load factor of the step of the first break, from its recorded
+    time), ``stress`` (the macro stress [Sxx, Syy, Sxy, Szz] at that load factor: the last
+    unbroken chunk's, scaled linearly, exact for the elastic path), ``bonds`` (the bonds that broke
+    in that step), ``modes`` and ``values`` (their break records), ``sim``. ``lam`` is None if
+    nothing broke."""
+    from scene import Physics
+
+    from .state import BR_MODE, BR_T, BR_VAL
+
+    sc = periodic_scene(mat, plane, (0.0, 0.0, 0.0), n_cells=n_cells, damping="local",
+                        damping_coefficient=0.7, settle=False, **dem)
+    sc = sc.with_(physics=Physics(plane=plane, fracture=True))
+    if packing is None:
+        packing = periodic_lattice(kind, sc.geometry.width, sc.geometry.height, sc.dem.spacing)
+    sim = Simulation(sc, packing)
+    eps, _ = hooke_strain(mat, plane, sigma)
+    T = steps * sim.dt
+    sim.set_macro_strain_path([0.0, T], [[0.0, 0.0, 0.0], list(lam_max * eps)])
+    last = None  # (time, macro stress) of the last chunk without a break
+    brk = sim.state.brk
+    while sim.state.step < steps:
+        sim.advance(min(chunk, steps - sim.state.step))
+        if np.any(brk[:, BR_T] >= 0.0):
+            break
+        last = (sim.state.t, sim.macro_stress())
+    hit = np.flatnonzero(brk[:, BR_T] >= 0.0)
+    if not len(hit):
+        return dict(lam=None, stress=None, bonds=hit, modes=None, values=None, sim=sim)
+    tb = float(brk[hit, BR_T].min())
+    first = hit[brk[hit, BR_T] <= tb + 0.5 * sim.dt]
+    stress = None if last is None else last[1] * (tb / last[0])
+    return dict(lam=lam_max * tb / T, stress=stress, bonds=first, modes=brk[first, BR_MODE].astype(int),
+                values=brk[first, BR_VAL], sim=sim)

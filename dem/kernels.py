@@ -72,6 +72,12 @@ from .state import (
     BF_FY,
     BF_NX,
     BF_NY,
+    BR_E,
+    BR_FRIC,
+    BR_MODE,
+    BR_SLIP,
+    BR_T,
+    BR_VAL,
     BS_R,
     BS_SIG,
     BS_TAU,
@@ -80,6 +86,7 @@ from .state import (
     K_DUY,
     K_X,
     K_Y,
+    LINKED,
     OUT_EKIN,
     OUT_RATIO,
     OUT_SXX,
@@ -92,6 +99,9 @@ from .state import (
     S_XY,
     S_YY,
     S_ZZ,
+    SEPARATED,
+    SLIP,
+    STICK,
     V_ROT,
     V_W,
     V_X,
@@ -103,22 +113,23 @@ OK, NONFINITE, RUNAWAY = 0, 1, 2
 CONVERGED = -1  # (internal: the unbalanced-force ratio fell below stop_ratio)
 
 #: scalar parameters of one call: steps to do, start time, step, shear scale of the pair law,
-#: local and viscous damping, runaway step, stop ratio (0: run all steps)
+#: local and viscous damping, runaway step, stop ratio (0: run all steps), gravity (m/s^2)
 Params = namedtuple("Params", ["nsteps", "t0", "dt", "shear_scale", "damp_local", "damp_visc", "max_step",
-                               "stop_ratio"])
+                               "stop_ratio", "gx", "gy"])
 #: what is computed: lagged / many-body mean-stress scheme, periodic cell, plasticity, plane
-#: stress, energy tracking, and whether ``mo.dm`` already holds the next step's volumetric term
-#: (one-thread kernel)
+#: stress, energy tracking, whether ``mo.dm`` already holds the next step's volumetric term
+#: (one-thread kernel), and fracture (bonds break, unlinked pairs carry no tension and slip:
+#: :mod:`dem.fracture`; the parallel passes only)
 Switches = namedtuple("Switches", ["lagged", "many_body", "periodic", "plastic", "pstress", "track_work",
-                                   "dm_ready"])
+                                   "dm_ready", "fracture"])
 #: loading programme: times, load factors, macroscopic strains [exx, eyy, exy] at those times,
 #: servo matrix of the stress-free components (see _step_cell) and the periodic cell at rest
 Programme = namedtuple("Programme", ["t", "f", "E", "free_C", "L0"])
 #: per-step values of the element pass: load factor, step, damping, runaway step, lagged scheme,
 #: affine remap (periodic), corrections due (an element yields), diagnostics due, largest
-#: increments due, the affine remap matrix A
+#: increments due, the affine remap matrix A, gravity
 Step = namedtuple("Step", ["load", "dt", "damp_local", "damp_visc", "max_step", "lagged", "affine", "corr",
-                           "diag", "incr", "A"])
+                           "diag", "incr", "A", "gx", "gy"])
 
 
 
@@ -136,15 +147,19 @@ def _rel_du(k, adj_nb, kin, uxi, uyi, adj_o, dH, periodic):
 
 
 @njit(inline="always")
-def _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf):
+def _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, frac, status):
+    """The volumetric term of element i over its bonds (with ``frac``: its linked bonds only;
+    an unlinked pair is a contact, not part of the element's cell)."""
     acc = 0.0
     i = np.uint64(i)  # (unsigned indices: no wraparound code, see _pair)
     uxi = kin[i, K_DUX]
     uyi = kin[i, K_DUY]
     for ks in range(adj_ptr[i], adj_ptr[i + np.uint64(1)]):
         k = np.uint64(ks)
-        _, ux, uy = _rel_du(k, adj_nb, kin, uxi, uyi, adj_o, dH, periodic)
         b = np.uint64(adj_b[k])
+        if frac and status[b] != LINKED:
+            continue
+        _, ux, uy = _rel_du(k, adj_nb, kin, uxi, uyi, adj_o, dH, periodic)
         acc += adj_f[k, AF_W] * adj_f[k, AF_SIGN] * (bf[b, BF_NX] * ux + bf[b, BF_NY] * uy)
     return acc
 
@@ -186,7 +201,7 @@ def _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, peri
 
 
 @njit(parallel=True)
-def volumetric(kin, topo, el, dH, periodic, bf, dm):
+def volumetric(kin, topo, el, dH, periodic, bf, dm, frac, status):
     """dm_i = K_eff,i dtheta_i with dtheta_i = (1/V_i) sum_j q_ij S_ij dr_ij / r0_ij.
 
     ``dr_ij`` is this step's relative displacement increment projected on the bond normal of
@@ -194,7 +209,8 @@ def volumetric(kin, topo, el, dH, periodic, bf, dm):
     exact to first order in the increment, no square root. ``adj_f[k, AF_W]`` holds
     K_eff,i q_ij S_ij / (V_i r0_ij), zero on the cells their bonds do not close (``el.clist``,
     :mod:`dem.surface`), whose term and slaved rotation :func:`_open_cells` computes from their
-    least-squares weights; ``adj_o`` the signed periodic image of the neighbour."""
+    least-squares weights; ``adj_o`` the signed periodic image of the neighbour. With ``frac``
+    only linked bonds count (``status``, :mod:`dem.fracture`)."""
     adj_ptr = topo.adj_ptr
     adj_b = topo.adj_b
     adj_nb = topo.adj_nb
@@ -204,17 +220,108 @@ def volumetric(kin, topo, el, dH, periodic, bf, dm):
     clist = el.clist
     kinv = el.kinv
     for i in prange(kin.shape[0]):
-        dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
+        dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, frac, status)
     for c in prange(clist.shape[0]):
         _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c)
 
 
 @njit(inline="always")
-def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm, bst, bf):
+def _criterion(ftab, f, sxx, syy, szz, sxy):
+    """The fracture criterion ratio (breaks at >= 1) of criterion row ``f`` of ``ftab`` = [code,
+    p0, p1, p2, p3, ...] (codes and parameters of :mod:`scene.fracture`: 0 HMH [sigma_c], 1
+    Drucker-Prager (24) [tensile, compressive], 2 Mohr-Coulomb [cohesion, friction angle (rad),
+    tension cut-off (0: none)]) on the stress (tension positive; szz out of plane)."""
+    code = ftab[f, 0]
+    if code < 1.5:
+        dxy = sxx - syy
+        dyz = syy - szz
+        dzx = szz - sxx
+        sint = math.sqrt(0.5 * (dxy * dxy + dyz * dyz + dzx * dzx) + 3.0 * sxy * sxy)
+        if code < 0.5:
+            return sint / ftab[f, 1]
+        a = ftab[f, 2] / ftab[f, 1]
+        return (0.5 * (a + 1.0) * sint + 0.5 * (a - 1.0) * (sxx + syy + szz)) / ftab[f, 2]
+    c = 0.5 * (sxx + syy)
+    rr = math.sqrt(0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy)
+    s1 = max(c + rr, szz)
+    s3 = min(c - rr, szz)
+    sp = math.sin(ftab[f, 2])
+    val = (0.5 * (s1 - s3) + 0.5 * (s1 + s3) * sp) / (ftab[f, 1] * math.cos(ftab[f, 2]))
+    if ftab[f, 3] > 0.0:
+        val = max(val, s1 / ftab[f, 3])
+    return val
+
+
+@njit(inline="always")
+def _contact(b, si, sj, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, tnow):
+    """Fracture and the contact law of bond b (:mod:`dem.fracture`) after its pair law gave
+    (``s_new``, ``t_new``): returns the (sigma, tau) the pair carries this step.
+
+    A linked pair breaks when its criterion on the pair stress tensor (23) reaches its strength
+    (``fstr[b]``, the Weibull factor): in the pair's frame (x' = t, y' = n) sigma_y'y' and
+    sigma_x'y' are the pair's own sigma and tau, sigma_x'x' and sigma_z'z' the lever rule (23b) of
+    the two elements' average stresses ``si``, ``sj`` (rows of ``mo.s``: those of the last element
+    pass). The break is recorded in ``brk[b]``. An unlinked pair (also the one that just broke)
+    carries the compressive part of its elastic history only, ``min(sigma, 0)`` (``bst`` keeps
+    the history: it touches again where the pair law says it is back in compression), and a
+    tangential stress capped by Coulomb friction, mu_s |sigma| to start slipping, mu_k |sigma|
+    while slipping; apart it carries nothing and its tangential history restarts. ``k_n``,
+    ``k_t``: the pair's normal and tangential stiffness (stress per metre)."""
+    stt = status[b]
+    f = fid[b]
+    broke = False
+    if stt == LINKED:
+        if ftab[f, 0] < 0.0:  # (this pair never breaks)
+            return s_new, t_new
+        # the pair stress tensor (23) in the pair's frame: t.s.t and szz by the lever rule (23b)
+        w = 1.0 / (qi + qj)
+        exx = ex * ex
+        eyy = ey * ey
+        exy = ex * ey
+        tti = si[S_XX] * eyy + si[S_YY] * exx - 2.0 * si[S_XY] * exy
+        ttj = sj[S_XX] * eyy + sj[S_YY] * exx - 2.0 * sj[S_XY] * exy
+        stt_ = (tti * qj + ttj * qi) * w
+        szz = (si[S_ZZ] * qj + sj[S_ZZ] * qi) * w
+        val = _criterion(ftab, f, stt_, s_new, szz, t_new) / fstr[b]
+        if val < 1.0:
+            return s_new, t_new
+        broke = True
+        brk[b, BR_T] = tnow
+        brk[b, BR_VAL] = val
+        brk[b, BR_MODE] = 2.0 if s_new < 0.0 else (0.0 if s_new >= abs(t_new) else 1.0)
+        e0 = st * (s_new * s_new / k_n + t_new * t_new / k_t) * 0.5
+    sc = min(s_new, 0.0)
+    tc = 0.0
+    if sc == 0.0:
+        status[b] = SEPARATED
+    else:
+        mus = ftab[f, 5]
+        muk = ftab[f, 6]
+        cap = (muk if stt == SLIP else mus) * (-sc)
+        if abs(t_new) > cap:
+            capk = muk * (-sc)
+            tc = capk if t_new > 0.0 else -capk
+            brk[b, BR_SLIP] += (abs(t_new) - capk) / k_t
+            if not broke:
+                brk[b, BR_FRIC] += st * 0.5 * (t_new * t_new - tc * tc) / k_t
+            status[b] = SLIP
+        else:
+            tc = t_new
+            status[b] = STICK
+    if broke:
+        brk[b, BR_E] = e0 - st * (sc * sc / k_n + tc * tc / k_t) * 0.5
+    return sc, tc
+
+
+@njit(inline="always")
+def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm, bst, bf, frac, i, s, status, fid,
+          fstr, ftab, brk, tnow):
     """The pair law of bond b = (i, j), given the i end ``ie`` = (x, y, dux, duy, dtheta, dm)
     read once; returns (work increment, |f|_1, normal, force
     on i). ``b`` and ``j`` are unsigned (np.uint64): numba then indexes without the code that
-    wraps negative indices around (~10 % of this loop)."""
+    wraps negative indices around (~10 % of this loop). With ``frac`` the pair may break and,
+    unlinked, carries what :func:`_contact` allows (``s``: the element stresses, ``status``,
+    ``fid``, ``fstr``, ``ftab``, ``brk``: :mod:`dem.fracture`; ``tnow``: the time of this step)."""
     xi, yi, uxi, uyi, ti, dmi = ie
     dx = kin[j, K_X] - xi
     dy = kin[j, K_Y] - yi
@@ -241,11 +348,22 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
     t_new = t_old + shear_scale * a * ds
     bst[b, BS_R] = r
     bst[b, BS_SIG] = s_new
-    bst[b, BS_TAU] = t_new
     st = bcon[b, BC_ST]
     work = 0.0
-    if track_work:
+    if frac:
+        # the work of what the pair carried over the step (an unlinked pair: its compressive part
+        # and its tangential trial; the slip's share is brk's friction dissipation, a break's the
+        # released energy); the elastic history s_new stays in bst
+        if track_work:
+            so, sn = s_old, s_new
+            if status[b] != LINKED:
+                so, sn = min(s_old, 0.0), min(s_new, 0.0)
+            work = st * (0.5 * (so + sn) * dr + 0.5 * (t_old + t_new) * ds)
+        s_new, t_new = _contact(b, s[i], s[j], bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, s_new, t_new, a,
+                                shear_scale * a, st, status, fid, fstr, ftab, brk, tnow)
+    elif track_work:
         work = st * (0.5 * (s_old + s_new) * dr + 0.5 * (t_old + t_new) * ds)
+    bst[b, BS_TAU] = t_new
     bfx = st * (s_new * ex - t_new * ey)
     bfy = st * (s_new * ey + t_new * ex)
     bf[b, BF_NX] = ex
@@ -262,25 +380,34 @@ def _i_end(kin, dm, i):
 
 
 @njit(parallel=True)
-def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work):
+def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work, s, frac, tnow):
     """Incremental pair law per bond; returns (internal work increment, sum of |f|_1).
 
     ``topo.bcon[b]`` = [1/(a_i + a_j), q_i cG_i, q_j cG_j, q_i, q_j, S_t] (columns ``BC_*``);
     ``bs.bst[b]`` = [r_prev, sigma, tau] (updated); ``bs.bf[b]`` = [nx, ny, fx, fy] (written:
-    normal from i to j, force on i)."""
+    normal from i to j, force on i). With ``frac`` (:mod:`dem.fracture`) linked pairs break on
+    their pair stress tensor, built with the element stresses ``s`` of the last element pass,
+    and unlinked pairs carry no tension (``bs.status``, ``bs.brk``; ``tnow`` the time
+    recorded for a break)."""
     bst = bs.bst
     bf = bs.bf
+    status = bs.status
+    brk = bs.brk
     bi = topo.bi
     bj = topo.bj
     sh = topo.sh
     bcon = topo.bcon
+    fid = topo.fid
+    fstr = topo.fstr
+    ftab = topo.ftab
     work = 0.0
     fsum = 0.0
     for bs_ in prange(bi.shape[0]):
         b = np.uint64(bs_)  # (unsigned indices: no negative-index wraparound code, see _pair)
-        ie = _i_end(kin, dm, np.uint64(bi[b]))
+        i = np.uint64(bi[b])
+        ie = _i_end(kin, dm, i)
         w, fs, _, _, _, _ = _pair(b, np.uint64(bj[b]), ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work,
-                                  dm, bst, bf)
+                                  dm, bst, bf, frac, i, s, status, fid, fstr, ftab, brk, tnow)
         work += w
         fsum += fs
     return work, fsum
@@ -291,17 +418,21 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
              kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc):
     """Gather, stresses and the leapfrog update of element i (see ``elements``; ``sc`` = (load
     factor, dt, local and viscous damping, runaway step, lagged, affine, plastic correction,
-    diagnostics), scalars); returns (bad, |F|_1 over free DOFs, kinetic energy, volume-weighted
+    diagnostics, gravity x and y), scalars); returns (bad, |F|_1 over free DOFs, kinetic energy, volume-weighted
     stresses xx, yy, xy, zz). Plain arrays, no bundles: see the module docstring (and at most 30
     arguments: CPython passes more as ``*args``, which numba cannot inline)."""
-    load, dt, damp_local, damp_visc, max_step, lagged, affine, plastic, diag = sc
+    load, dt, damp_local, damp_visc, max_step, lagged, affine, plastic, diag, gx, gy = sc
     r = gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, plastic, Mi, mt, bst)
     fax = fext[i, 0] * load
     fay = fext[i, 1] * load
     fixm = fixmask[i]
     sxx, syy, sxy = average_stress(i, r, fax, fay, fixm, Vinv, cslot, tinv, qn)
+    im = inv_m[i]
     Fx = r[0] + fax
     Fy = r[1] + fay
+    if gx != 0.0 or gy != 0.0:  # gravity: a body force, not a face's (so not in the stress above)
+        Fx += gx / im
+        Fy += gy / im
     M = r[2]
     vi = Vinv[i]
     # out-of-plane stress (15): plane strain d szz = nu (d sxx + d syy) (of the corrected stress
@@ -324,7 +455,6 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
     vx0 = vx
     vy0 = vy
     w0 = wi
-    im = inv_m[i]
     ub = 0.0
     if fixm == 0:
         ub = abs(Fx) + abs(Fy)
@@ -436,6 +566,8 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
     diag = ctl.diag
     incr = ctl.incr
     A = ctl.A
+    gx = ctl.gx
+    gy = ctl.gy
     if serial:
         res = np.zeros(9)  # the sums of ``elements``, bad elements first
         for _c in prange(1):
@@ -443,7 +575,7 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
             unbal = ekin = vsxx = vsyy = vsxy = vszz = umax = tmax = 0.0
             for ie in range(kin.shape[0]):
                 i = np.uint64(ie)  # (unsigned: no wraparound code)
-                sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag)
+                sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag, gx, gy)
                 r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J,
                              fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc)
                 nbad, unbal, ekin = nbad + r[0], unbal + r[1], ekin + r[2]
@@ -484,7 +616,7 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
     tmax = 0.0
     for ie in prange(kin.shape[0]):
         i = np.uint64(ie)
-        sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag)
+        sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag, gx, gy)
         r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask,
                      A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc)
         bad += r[0]
@@ -686,15 +818,17 @@ def _trial_of(e, ax, ay, axy, acc, tp):
 
 
 @njit(inline="always")
-def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work, plastic, acc, tp):
+def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work, plastic, acc, tp, fr):
     """The one-thread bond loop, element by element over the bonds it is the i of (``bptr``;
     bonds sorted by i), the i end read once: (internal work, sum of |f|_1, number of yielding
-    elements).
+    elements). ``fr``: the fracture arrays :func:`_pair` takes (unused here: the one-thread
+    driver does not run fracture scenes, see :class:`dem.simulation.Simulation`).
 
     In plastic scenes it also sums each bond's share (q / V) n (x) f of the trial average stress
     (5) into its elements (the i end in registers, the j end into ``acc``) and runs element e's
     return map right after its bonds: all bonds of e have i <= e, so e is complete then. No
     second gather of the bond forces, no separate trial loop."""
+    s_, status, fid, fstr, ftab, brk = fr
     work = 0.0
     fsum = 0.0
     ny = 0
@@ -708,7 +842,7 @@ def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, b
             b = np.uint64(bs_)
             j = np.uint64(bj[b])
             w, fs, ex, ey, fx, fy = _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm, bst,
-                                          bf)
+                                          bf, False, np.uint64(e), s_, status, fid, fstr, ftab, brk, 0.0)
             work += w
             fe += fs
             if plastic:
@@ -758,27 +892,29 @@ def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
     adj_t = topo.adj_t
     clist = el.clist
     kinv = el.kinv
+    status = bs.status
     stable = sw.many_body and not sw.lagged
     tp = (el.Vinv, el.nuzz, mo.s, mat.mat_id, mat.hcode, mat.hpar, mat.G3, mat.Ey, sw.pstress, pl.ep, pl.Mi, pl.mt,
           pl.sint_tr, pl.szz_pl, marg, el.cslot, el.tinv, el.qn, cell[3], cell[4], cell[5], adj_ptr, adj_b, adj_f,
           adj_nb, bcon, bf, bs.bst)
+    fr = (mo.s, status, topo.fid, topo.fstr, topo.ftab, bs.brk)
     res = np.zeros(3)
     for _c in prange(1):
         if gather_dm:
             for i in range(kin.shape[0]):
-                dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf)
+                dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, False, status)
         if stable:  # the cells their bonds do not close (dem.surface)
             for c in range(clist.shape[0]):
                 _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c)
         if periodic or track_work:
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work,
-                                     full, acc, tp)
+                                     full, acc, tp, fr)
         elif full:
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False, True, acc,
-                                     tp)
+                                     tp, fr)
         else:
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False, False,
-                                     acc, tp)
+                                     acc, tp, fr)
         res[0] = w
         res[1] = fsum
         res[2] = ny
@@ -843,8 +979,9 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
                                         mat, mo, dm, bs, pl, acc, marg)
         else:
             if stable:
-                volumetric(mo.kin, topo, el, dH, sw.periodic, bs.bf, dm)
-            wk, fsum = bonds(mo.kin, topo, H, dH, sw.periodic, dm, par.shear_scale, bs, sw.track_work)
+                volumetric(mo.kin, topo, el, dH, sw.periodic, bs.bf, dm, sw.fracture, bs.status)
+            wk, fsum = bonds(mo.kin, topo, H, dH, sw.periodic, dm, par.shear_scale, bs, sw.track_work, mo.s,
+                             sw.fracture, t)  # (a break's time: that of the positions the pass sees)
             ny = 0
             if full:
                 ny = trial(topo, el, mat, sw.pstress, mo.s, bs, pl, marg, loads, f_now)
@@ -857,7 +994,7 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
                     smax = -1.0
         # no element yields: the element pass needs no correction (the trial is the answer)
         ctl = Step(f_now, dt, par.damp_local, par.damp_visc, par.max_step, lag, sw.periodic, sw.plastic and ny > 0,
-                   diag, skip_ok, A)
+                   diag, skip_ok, A, par.gx, par.gy)
         if serial:
             r = elements(topo, el, loads, mo, bs, pl, ctl, True, stable, dHn, nxt)
             if stable:  # the next step's term is in nxt: the two arrays swap roles

@@ -27,6 +27,7 @@ import numpy as np
 
 from scene import SceneError
 
+from .fracture import bond_tables
 from .packing import Packing
 from .surface import build_surface, volumetric_amplification
 
@@ -36,9 +37,11 @@ BC_A, BC_CI, BC_CJ, BC_QI, BC_QJ, BC_ST = 0, 1, 2, 3, 4, 5
 # Keff q S_t / (V r0), the neighbour's weight of the same bond
 AF_SIGN, AF_Q, AF_W, AF_WNB = 0, 1, 2, 3
 
-#: bonds, their constants and the element -> bond adjacency (see :class:`Model`)
+#: bonds, their constants and the element -> bond adjacency (see :class:`Model`), and the
+#: fracture tables (:func:`dem.fracture.bond_tables`; empty without fracture): per bond its row of
+#: ``ftab`` and its strength factor, and the rows [criterion code and parameters, mu_s, mu_k]
 Topology = namedtuple("Topology", ["bi", "bj", "sh", "bcon", "adj_ptr", "adj_b", "adj_nb", "adj_f", "adj_o",
-                                   "bond_ptr", "adj_mid", "adj_t"])
+                                   "bond_ptr", "adj_mid", "adj_t", "fid", "fstr", "ftab"])
 #: per-element constants, and the surface correction (:mod:`dem.surface`): per element the row of
 #: its correction (-1: a closed cell), the corrected elements, their inverse [xx, yy, xy] of T and
 #: the external face's lever vector q_e n_e, and 1 / K_eff of the corrected elements
@@ -110,14 +113,21 @@ class Model:
     periodic: bool
     L0: np.ndarray            # (2, 2) periodic cell matrix (identity if not periodic)
     materials: tuple
+    fid: np.ndarray = None    # (B,) int32 fracture and friction row of ``ftab`` (fracture only, else empty)
+    fstr: np.ndarray = None   # (B,) float32 strength factor (Weibull scatter; 1 without)
+    ftab: np.ndarray = None   # (F, 8) [criterion code (-1: never breaks), 4 parameters, mu_s, mu_k, 0]
+    status0: np.ndarray = None  # (B,) int8 initial pair state (LINKED, or SEPARATED on unlinked interfaces)
     topo: Topology = field(default=None, repr=False)     # the kernels' bundles (built in __post_init__)
     elem: Elements = field(default=None, repr=False)
     tables: Material = field(default=None, repr=False)   # (built by build_model: needs the scene)
 
     def __post_init__(self):
         p = self.packing
+        if self.fid is None:  # (no fracture: empty tables)
+            self.fid, self.fstr = np.zeros(0, np.int32), np.zeros(0, np.float32)
+            self.ftab, self.status0 = np.zeros((0, 8)), np.zeros(0, np.int8)
         self.topo = Topology(p.bi, p.bj, self.sh, self.bcon, self.adj_ptr, self.adj_b, self.adj_nb, self.adj_f,
-                             self.adj_o, self.bond_ptr, self.adj_mid, self.adj_t)
+                             self.adj_o, self.bond_ptr, self.adj_mid, self.adj_t, self.fid, self.fstr, self.ftab)
         sf = self.surface
         self.elem = Elements(self.Vinv, self.inv_m, self.inv_J, self.nuzz, sf.cslot, sf.clist, sf.tinv, sf.qn, sf.kinv)
 
@@ -315,6 +325,7 @@ def build_model(scene, packing: Packing) -> Model:
     model = Model(packing, t, phys.plane, many_body, dem.mean_stress == "lagged", ids.astype(np.int32),
                  V, 1.0 / V, 1.0 / mass, 1.0 / J, c_(hG), c_(cG), c_(Keff), c_(nuzz), float(shear_scale),
                  c_(bcon), c_(sh), adj_ptr, adj_b, adj_nb, bond_ptr, adj_mid, c_(adj_f),
-                 c_(adj_o), c_(adj_t), surface, volumetric_amplification(surface, tg, V), periodic, L0, mats)
+                 c_(adj_o), c_(adj_t), surface, volumetric_amplification(surface, tg, V), periodic, L0, mats,
+                 *(bond_tables(scene, packing, ids) if phys.fracture else ()))
     model.tables = model.material_tables(scene.plastic)
     return model

@@ -85,9 +85,15 @@ class Simulation:
         self.prog_E = self.prog_f[:, None] * self.bc.E_macro[None, :]
         # what the scene asks for decides what is computed
         self.plastic = scene.plastic          # plasticity passes only when a material can yield
-        self.contacts = scene.physics.fracture  # contact search only where bonds can break
-        if self.contacts:
-            raise NotImplementedError("fracture (bond breaking, contacts) is not implemented in the DEM yet")
+        self.contacts = scene.physics.fracture  # breaking and contact laws only where bonds can break
+        if self.contacts and self.plastic:
+            raise SceneError("fracture of elastic-plastic materials is not supported yet: the plastic "
+                             "correction of the pair forces does not know unlinked pairs; use physics.fracture = "
+                             "false or physics.plasticity = \"off\"", "physics.fracture")
+        if self.contacts and scene.dem.surface == "closed":
+            raise SceneError("fracture with dem.surface = \"closed\" is not supported yet (a break opens the "
+                             "cells of both elements); use surface = \"bonded\"", "dem.surface")
+        self.gravity = tuple(float(g) for g in getattr(scene.physics, "gravity", (0.0, 0.0)))
         if self.plastic and not self.model.many_body:
             raise SceneError("plasticity needs the many-body model (the pair-wise baseline is elastic)",
                              "dem.model")
@@ -158,12 +164,15 @@ class Simulation:
         m, s = self.model, self.state
         self._good = good = s.copy_into(self._good)  # (into the buffer of the last call: no allocation)
         threads = numba.get_num_threads()
-        serial = self.kernel == "serial" or (self.kernel == "auto" and (threads == 1 or self.n < SERIAL_BELOW))
+        # (fracture scenes: the parallel passes, on any thread count; the one-thread driver's
+        # volumetric scatter does not know unlinked pairs)
+        serial = not self.contacts and (self.kernel == "serial"
+                                        or (self.kernel == "auto" and (threads == 1 or self.n < SERIAL_BELOW)))
         run = kernels.run_steps_serial if serial else kernels.run_steps
         par = kernels.Params(int(nsteps), float(s.t), self.dt, m.shear_scale, self.damp_local, self.damp_visc,
-                             self.max_step, float(stop_ratio))
+                             self.max_step, float(stop_ratio), *self.gravity)
         sw = kernels.Switches(m.lagged, m.many_body, m.periodic, self.plastic, self.pstress, bool(track_work),
-                              bool(s.dm_ready))
+                              bool(s.dm_ready), bool(self.contacts))
         if serial and threads > 1:  # (one thread launches no pool: its one-iteration regions wake nobody)
             numba.set_num_threads(1)
         try:

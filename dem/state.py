@@ -5,10 +5,11 @@ no copies; :meth:`State.bundles`): :class:`Motion` (per element and the cell), :
 (per bond) and :class:`Plastic` (per element, plasticity). Columns are addressed by the
 module-level constants below (numba freezes globals, so they cost nothing in compiled code).
 
-Room for the next issues, in the same style: the per-bond status of fracture (linked / unlinked /
-separated, a pair-state enum as in LIGGGHTS' MCA) goes into :class:`BondState` as a ``status``
-(B,) int8 array beside ``bst`` and ``bf``; per-contact history (contact list, friction
-displacement) will be a bundle of its own, passed to the drivers as one more argument.
+Fracture (:mod:`dem.fracture`) adds to :class:`BondState` the pair state of each bond
+(``status``, (B,) int8: linked / unlinked in contact, sticking or slipping / unlinked apart, the
+codes ``LINKED``, ``STICK``, ``SLIP``, ``SEPARATED``) and its break record ``brk`` (B, 6); both
+are empty in scenes without fracture. Contacts between elements that were never bonded (a broad
+phase) will be a bundle of their own, passed to the drivers as one more argument.
 """
 from __future__ import annotations
 
@@ -30,13 +31,20 @@ S_XX, S_YY, S_XY, S_ZZ = 0, 1, 2, 3
 BS_R, BS_SIG, BS_TAU = 0, 1, 2
 # bf[b]: bond normal (from i to j) and force on i
 BF_NX, BF_NY, BF_FX, BF_FY = 0, 1, 2, 3
+# status[b]: the pair state of bond b (fracture, dem.fracture): linked, an unlinked pair in
+# contact that sticks or slips, an unlinked pair apart (carries nothing)
+LINKED, STICK, SLIP, SEPARATED = 0, 1, 2, 3
+# brk[b]: time of breaking (-1: never broke), mode (dem.fracture.MODES), criterion value at
+# breaking, elastic energy released at breaking (J), friction dissipation (J), accumulated slip (m)
+BR_T, BR_MODE, BR_VAL, BR_E, BR_FRIC, BR_SLIP = range(6)
 # the report the kernels write (Simulation.report)
 OUT_T, OUT_RATIO, OUT_EKIN, OUT_WORK, OUT_SXX, OUT_SYY, OUT_SXY, OUT_SZZ = range(8)
 
 #: per-element motion and the periodic cell (``out``: the report of the last step)
 Motion = namedtuple("Motion", ["kin", "vel", "s", "f", "m_prev", "dm", "H_prev", "E_free", "out"])
-#: per-bond state (fracture will add ``status``, see the module docstring)
-BondState = namedtuple("BondState", ["bst", "bf"])
+#: per-bond state: ``status`` and ``brk`` (columns ``BR_*``) have one row per bond only in
+#: scenes with fracture (dem.fracture), else none
+BondState = namedtuple("BondState", ["bst", "bf", "status", "brk"])
 #: per-element plastic state
 Plastic = namedtuple("Plastic", ["ep", "Mi", "mt", "sint_tr", "szz_pl"])
 
@@ -58,6 +66,8 @@ class State:
     sint_tr: np.ndarray = None  # (N,) trial stress intensity of the last yielding step, Pa
     szz_pl: np.ndarray = None   # (N,) returned sigma_zz of the last yielding step, Pa
     E_free: np.ndarray = None   # (3,) servo strain of the periodic cell's stress-free components
+    status: np.ndarray = None   # (B,) int8 pair state (fracture only, else empty): LINKED .. SEPARATED
+    brk: np.ndarray = None      # (B, 6) break record (fracture only, else empty): columns BR_*
     t: float = 0.0
     step: int = 0
     work: float = 0.0   # internal work done on the bonds, J
@@ -74,8 +84,11 @@ class State:
         bst[:, 0] = np.linalg.norm(p.bond_vectors(), axis=1)
         bf = z(nb, 4)
         bf[:, 0:2] = p.bond_vectors() / bst[:, :1]
+        status = np.ascontiguousarray(model.status0, dtype=np.int8)
+        brk = np.zeros((len(status), 6))
+        brk[:, BR_T] = -1.0
         return cls(kin, z(n, 4), z(n, 4), z(n, 2), z(n), z(n), bst, bf, model.L0.copy(),
-                   z(n), np.ones(n), z(n), z(n), z(n), z(3))
+                   z(n), np.ones(n), z(n), z(n), z(n), z(3), status, brk)
 
     @property
     def x(self):
@@ -105,12 +118,14 @@ class State:
         """(Motion, BondState, Plastic) of this state's arrays (views, no copies); ``out`` is the
         report array the kernels write."""
         return (Motion(self.kin, self.vel, self.s, self.f, self.m_prev, self.dm, self.H_prev, self.E_free, out),
-                BondState(self.bst, self.bf), Plastic(self.ep, self.Mi, self.mt, self.sint_tr, self.szz_pl))
+                BondState(self.bst, self.bf, self.status, self.brk),
+                Plastic(self.ep, self.Mi, self.mt, self.sint_tr, self.szz_pl))
 
     def copy_into(self, other: State | None) -> State:
         """A copy of this state written into ``other``'s arrays when it is a buffer of the same
         shapes (no allocation: the per-call copy of the last good state), else a fresh copy."""
-        if other is None or other.kin.shape != self.kin.shape or other.bst.shape != self.bst.shape:
+        if (other is None or other.kin.shape != self.kin.shape or other.bst.shape != self.bst.shape
+                or other.status.shape != self.status.shape):
             return self.copy()
         for name in _ARRAYS:
             np.copyto(getattr(other, name), getattr(self, name))
@@ -138,6 +153,10 @@ class State:
                 if key.startswith("meta_"):
                     meta[key[5:]] = z[key][()]
             for f in fields(cls):
+                if f.name not in z.files and f.name in ("status", "brk"):  # (a checkpoint without fracture)
+                    kw[f.name] = np.zeros((0,) if f.name == "status" else (0, 6), np.int8 if f.name == "status"
+                                          else float)
+                    continue
                 val = z[f.name]
                 kw[f.name] = val.copy() if val.ndim else val[()].item()
         return cls(**kw), meta

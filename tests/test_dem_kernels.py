@@ -69,7 +69,8 @@ def test_kernels_match_numpy_reference(random_sim):
     bst = s.bst.copy()
     bf = s.bf.copy()
     dH = np.zeros((2, 2))
-    K.bonds(s.kin, m.topo, s.H_prev, dH, m.periodic, dm, m.shear_scale, BondState(bst, bf), False)
+    K.bonds(s.kin, m.topo, s.H_prev, dH, m.periodic, dm, m.shear_scale, BondState(bst, bf, s.status, s.brk), False,
+            s.s, False, 0.0)
     rtol = 2e-6  # the kernels keep bond constants in single precision
     assert np.allclose(bst[:, 1], sig, rtol=rtol, atol=rtol * np.abs(sig).max())
     assert np.allclose(bst[:, 2], tau, rtol=rtol, atol=rtol * np.abs(tau).max())
@@ -78,9 +79,10 @@ def test_kernels_match_numpy_reference(random_sim):
     loads = sim.bc.loads._replace(fext=np.zeros((sim.n, 2)), fixmask=fixmask)
     mo = Motion(kin, vel, st, f, s.m_prev.copy(), dm.copy(), s.H_prev, s.E_free, np.zeros(8))
     ctl = K.Step(load=0.0, dt=sim.dt, damp_local=0.0, damp_visc=0.0, max_step=1.0, lagged=False, affine=False,
-                 corr=False, diag=True, incr=False, A=np.zeros((2, 2)))
+                 corr=False, diag=True, incr=False, A=np.zeros((2, 2)), gx=0.0, gy=0.0)
     _, _, pl = s.bundles(np.zeros(8))
-    K.elements(m.topo, m.elem, loads, mo, BondState(s.bst, bf), pl, ctl, False, False, np.zeros((2, 2)), np.zeros(0))
+    K.elements(m.topo, m.elem, loads, mo, BondState(s.bst, bf, s.status, s.brk), pl, ctl, False, False,
+               np.zeros((2, 2)), np.zeros(0))
     scale = np.abs(F).max() + np.abs(f).max()
     assert np.allclose(f, F, atol=rtol * scale)
     ss = np.abs(stress).max()
@@ -97,7 +99,7 @@ def test_volumetric_kernel_matches_reference(random_sim):
     kin = s.kin.copy()
     kin[:, 2:4] = du
     dm = np.zeros(sim.n)
-    K.volumetric(kin, m.topo, m.elem, np.zeros((2, 2)), m.periodic, s.bf, dm)
+    K.volumetric(kin, m.topo, m.elem, np.zeros((2, 2)), m.periodic, s.bf, dm, False, s.status)
     p = sim.packing
     dr = np.einsum("ij,ij->i", du[p.bj] - du[p.bi], s.bf[:, :2])
     r0 = np.linalg.norm(p.bond_vectors(), axis=1)
@@ -122,7 +124,7 @@ def test_serial_volumetric_scatter_matches_gather(random_sim):
     m, s = sim.model, sim.state
     assert s.dm_ready
     ref = np.zeros(sim.n)
-    K.volumetric(s.kin, m.topo, m.elem, np.zeros((2, 2)), m.periodic, s.bf, ref)
+    K.volumetric(s.kin, m.topo, m.elem, np.zeros((2, 2)), m.periodic, s.bf, ref, False, s.status)
     assert np.abs(ref).max() > 0
     assert np.allclose(s.dm, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 

@@ -1,0 +1,148 @@
+"""Fracture and contact of bonded pairs (seed paper section 4): the per-bond tables the kernels
+read, the pair stress tensor (23) in numpy, and the record of broken bonds.
+
+Each bond carries a pair state (``dem.state``: ``LINKED``, an unlinked pair in contact that
+``STICK``\\ s or ``SLIP``\\ s, ``SEPARATED``). Every step the bond pass (:func:`dem.kernels._contact`)
+
+* evaluates the fracture criterion of each linked pair on its pair stress tensor (23): in the
+  pair's frame (y' along the bond) sigma_y'y' and sigma_x'y' are the pair's own central and
+  tangential stresses, sigma_x'x' and sigma_z'z' the lever rule (23b) of the two elements' average
+  stresses; the pair breaks when the criterion's ratio (:mod:`scene.fracture`) reaches the bond's
+  strength factor (1, or a Weibull factor); the break is recorded (time, mode, ratio, released
+  elastic energy);
+* lets an unlinked pair carry only the compressive part ``min(sigma, 0)`` of the pair law's
+  elastic history (the history keeps integrating, so a pair that opened touches again where the
+  pair law says it is back in compression; no contact ever carries tension), and a tangential
+  stress capped by Coulomb friction: ``mu_s |sigma|`` to start slipping, ``mu_k |sigma|`` while it
+  slips, the tangential spring of the pair law in between; apart it carries nothing.
+
+The elements' volumetric term (stable scheme) counts linked bonds only. The mode of a break, from
+the pair's sigma and tau at breaking: ``tension`` when sigma >= |tau| (sigma > 0),
+``compression-shear`` when sigma < 0, ``shear`` otherwise.
+
+Energies (J, per bond in ``State.brk``): the elastic energy a break releases,
+``S (sigma^2 / k_n + tau^2 / k_t) / 2`` before minus after (k_n = 1/(a_i + a_j) the pair's
+stiffness, k_t = its tangential one), and the friction dissipation ``S (tau_trial^2 - tau^2) /
+(2 k_t)`` of each slipping step, so that the bonds' internal work equals their stored energy plus
+these two.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .state import BR_E, BR_FRIC, BR_MODE, BR_SLIP, BR_T, BR_VAL, LINKED, SEPARATED
+
+MODES = ("tension", "shear", "compression-shear")
+
+
+def bond_tables(scene, packing, mat_id):
+    """(fid, fstr, ftab, status0) for ``dem.model.Model``: each bond's row of ``ftab`` (one row
+    per pair of materials that occurs), its strength factor (Weibull scatter of the pair's
+    fracture data, else 1), the rows [criterion code (-1: the pair never breaks), its four
+    parameters, mu_s, mu_k, 0] and the initial pair states (``SEPARATED`` across an interface
+    that starts unlinked: such pairs touch when the pair law puts them in compression)."""
+    mi, mj = mat_id[packing.bi], mat_id[packing.bj]
+    lo, hi = np.minimum(mi, mj), np.maximum(mi, mj)
+    nm = len(scene.materials)
+    key = lo.astype(np.int64) * nm + hi
+    pairs, fid = np.unique(key, return_inverse=True)
+    ftab = np.zeros((len(pairs), 8))
+    fstr = np.ones(packing.n_bonds, np.float32)
+    status0 = np.full(packing.n_bonds, LINKED, np.int8)
+    for r, kk in enumerate(pairs):
+        a, b = int(kk // nm), int(kk % nm)
+        fr = scene.pair_fracture(a, b)
+        fc = scene.pair_friction(a, b)
+        ftab[r, 0] = -1.0 if fr is None else fr.criterion.code
+        if fr is not None:
+            ftab[r, 1:5] = fr.criterion.params
+        if fc is not None:
+            ftab[r, 5:7] = fc.mu_static, fc.mu_kinetic
+        sel = fid == r
+        if fr is not None and fr.weibull is not None:
+            fstr[sel] = fr.weibull.factors(int(sel.sum()))
+        if scene.pair_state(a, b) == "unlinked":
+            status0[sel] = SEPARATED
+    return np.ascontiguousarray(fid, np.int32), fstr, ftab, status0
+
+
+def pair_stress(sim, bonds=None):
+    """The pair stress tensor (23) of bonds (default: all) from the state, in the pair's frame:
+    (B, 4) [sigma_x'x', sigma_y'y', sigma_z'z', sigma_x'y'] with y' the bond normal n (from i to j),
+    x' = t = (-ny, nx): sigma_y'y' and sigma_x'y' the pair's carried central and tangential
+    stresses, the others the lever rule (23b) of the element stresses. The kernels evaluate the
+    criterion on the same tensor (with the element stresses of the step before)."""
+    s, p = sim.state, sim.packing
+    b = np.arange(p.n_bonds) if bonds is None else np.asarray(bonds)
+    n = s.bf[b, 0:2]
+    t = np.column_stack([-n[:, 1], n[:, 0]])
+    qi, qj = p.qi[b], p.qj[b]
+    w = 1.0 / (qi + qj)
+
+    def tt(e):
+        se = s.s[e]
+        return se[:, 0] * t[:, 0] ** 2 + se[:, 1] * t[:, 1] ** 2 + 2 * se[:, 2] * t[:, 0] * t[:, 1]
+
+    i, j = p.bi[b], p.bj[b]
+    sig, tau = s.bst[b, 1].copy(), s.bst[b, 2].copy()
+    if sim.contacts:
+        unl = s.status[b] != LINKED
+        sig[unl] = np.minimum(sig[unl], 0.0)
+    return np.column_stack([(tt(i) * qj + tt(j) * qi) * w, sig, (s.s[i, 3] * qj + s.s[j, 3] * qi) * w, tau])
+
+
+def to_global(ps, n):
+    """Pair-frame tensors ``ps`` (B, 4) of :func:`pair_stress` in the x, y frame: (B, 4)
+    [sxx, syy, szz, sxy]."""
+    tx, ty = -n[:, 1], n[:, 0]
+    a, c, z, d = ps.T  # x'x', y'y', zz, x'y'
+    sxx = a * tx * tx + c * n[:, 0] ** 2 + 2 * d * tx * n[:, 0]
+    syy = a * ty * ty + c * n[:, 1] ** 2 + 2 * d * ty * n[:, 1]
+    sxy = a * tx * ty + c * n[:, 0] * n[:, 1] + d * (tx * n[:, 1] + ty * n[:, 0])
+    return np.column_stack([sxx, syy, z, sxy])
+
+
+def cracks(sim) -> dict:
+    """The broken bonds, in order of breaking: arrays ``bond``, ``time`` (s), ``x``, ``y`` (the
+    contact point, m, now), ``nx``, ``ny`` (the bond normal = the crack face's normal),
+    ``half_length`` (m, half the contact face), ``mode`` (index into :data:`MODES`), ``value``
+    (criterion ratio at breaking), ``energy`` (J, released) and ``state`` (pair state now)."""
+    s, p = sim.state, sim.packing
+    if not sim.contacts:
+        return {k: np.zeros(0) for k in ("bond", "time", "x", "y", "nx", "ny", "half_length", "mode", "value",
+                                         "energy", "state")}
+    b = np.flatnonzero(s.brk[:, BR_T] >= 0.0)
+    b = b[np.argsort(s.brk[b, BR_T], kind="stable")]
+    x = s.kin[:, :2]
+    i, j = p.bi[b], p.bj[b]
+    n = s.bf[b, 0:2]
+    dx = x[j] - x[i]
+    r = np.linalg.norm(dx, axis=1)
+    if sim.model.periodic:  # (the image of j: along the bond normal at its current length)
+        r = s.bst[b, 0]
+        dx = n * r[:, None]
+    c = x[i] + dx * (p.qi[b] / (p.qi[b] + p.qj[b]))[:, None]
+    return dict(bond=b, time=s.brk[b, BR_T], x=c[:, 0], y=c[:, 1], nx=n[:, 0], ny=n[:, 1],
+                half_length=0.5 * p.S[b], mode=s.brk[b, BR_MODE].astype(int), value=s.brk[b, BR_VAL],
+                energy=s.brk[b, BR_E], state=s.status[b].astype(int))
+
+
+def energies(sim) -> dict:
+    """Fracture energy released and friction dissipated so far (J), and the accumulated slip of
+    all unlinked pairs (m)."""
+    if not sim.contacts:
+        return dict(fracture=0.0, friction=0.0, slip=0.0)
+    brk = sim.state.brk
+    return dict(fracture=float(brk[:, BR_E].sum()), friction=float(brk[:, BR_FRIC].sum()),
+                slip=float(brk[:, BR_SLIP].sum()))
+
+
+def damage(sim) -> np.ndarray:
+    """Per element, the fraction of its bonds that are not linked (0 without fracture)."""
+    p = sim.packing
+    if not sim.contacts:
+        return np.zeros(p.n)
+    un = (sim.state.status != LINKED).astype(float)
+    cnt = np.bincount(p.bi, minlength=p.n) + np.bincount(p.bj, minlength=p.n)
+    dmg = np.bincount(p.bi, un, minlength=p.n) + np.bincount(p.bj, un, minlength=p.n)
+    return dmg / np.maximum(cnt, 1)
