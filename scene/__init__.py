@@ -1,5 +1,21 @@
 """demfem.scene: the one language both solvers read (SI units throughout: m, Pa, kg, s)."""
 from .errors import SceneError
+from .fracture import (
+                       CRIT_DP,
+                       CRIT_HMH,
+                       CRIT_MC,
+                       HMH,
+                       Criterion,
+                       DruckerPrager,
+                       Fracture,
+                       Friction,
+                       Interface,
+                       MohrCoulomb,
+                       Weibull,
+                       make_fracture,
+                       make_friction,
+                       make_interface,
+)
 from .geometry import (
                        Annulus,
                        Arc,
@@ -32,5 +48,7 @@ __all__ = [
     "Region", "Segment", "Shape", "make_shape", "BoundaryCondition", "LoadingProgramme", "make_bc",
     "Hardening", "LinearHardening", "Material", "PowerHardening", "TableHardening", "VoceHardening",
     "make_hardening", "material", "Scene", "load_scene", "scene_from_dict", "DemSettings",
-    "FemSettings", "Physics",
+    "FemSettings", "Physics", "CRIT_HMH", "CRIT_DP", "CRIT_MC", "Criterion", "HMH", "DruckerPrager",
+    "MohrCoulomb", "Weibull", "Fracture", "Friction", "Interface", "make_fracture", "make_friction",
+    "make_interface",
 ]

@@ -11,11 +11,12 @@ plastic strain ``ep``; each is a small class with a vectorised ``sigma_y`` and `
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import SceneError, check_number
+from .fracture import Fracture, Friction, make_fracture, make_friction
 
 # Codes shared with compiled kernels.
 HARDENING_LINEAR, HARDENING_POWER, HARDENING_VOCE, HARDENING_TABLE = 0, 1, 2, 3
@@ -188,8 +189,8 @@ class Material:
     nu: float
     yield_stress: float | None = None
     hardening: Hardening | None = None
-    fracture: dict | None = field(default=None, compare=False)
-    friction: float | None = None
+    fracture: Fracture | None = None    # bond breaking law (scene.fracture); None: never breaks
+    friction: Friction | None = None    # Coulomb friction of its contacts; None: none given
 
     @property
     def G(self) -> float:
@@ -218,7 +219,9 @@ class Material:
 def material(name: str = "material", *, rho, E=None, nu=None, K=None, G=None, yield_stress=None,
              hardening: dict | Hardening | None = None, fracture=None, friction=None,
              path: str = "material") -> Material:
-    """Validate and build a :class:`Material` from density and any two elastic constants."""
+    """Validate and build a :class:`Material` from density and any two elastic constants;
+    ``fracture`` and ``friction`` are scene-file tables (or a number for friction), see
+    :func:`scene.fracture.make_fracture` and :func:`scene.fracture.make_friction`."""
     rho = check_number(rho, f"{path}.rho", lo=0.0)
     given = {k: v for k, v in dict(E=E, nu=nu, K=K, G=G).items() if v is not None}
     if len(given) != 2:
@@ -235,8 +238,10 @@ def material(name: str = "material", *, rho, E=None, nu=None, K=None, G=None, yi
             hardening = make_hardening(hardening, yield_stress, f"{path}.hardening")
     elif hardening is not None:
         raise SceneError("a hardening curve needs a yield_stress", f"{path}.hardening")
+    if fracture is not None:
+        fracture = make_fracture(fracture, f"{path}.fracture")
     if friction is not None:
-        friction = check_number(friction, f"{path}.friction", lo=0.0, lo_open=False)
+        friction = make_friction(friction, f"{path}.friction")
     return Material(name, rho, E_, nu_, yield_stress, hardening, fracture, friction)
 
 

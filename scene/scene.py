@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SceneError
+from .fracture import Fracture, Friction, Interface, make_interface, weaker
 from .geometry import Region, Shape, make_shape
 from .loading import LoadingProgramme, make_bc
 from .material import material
@@ -23,7 +24,9 @@ class Scene:
     """A validated scene. The domain is filled with ``material`` (default the first material); each
     region then overrides the material inside its shape, in the order given, so where two regions
     overlap the later one wins (:meth:`overlapping_regions` finds such pairs and ``demfem check``
-    warns about them, see :func:`scene.support.warnings`)."""
+    warns about them, see :func:`scene.support.warnings`). ``interfaces`` give the bonds between two
+    named materials their own fracture, friction and initial state (:meth:`pair_fracture`,
+    :meth:`pair_friction`, :meth:`pair_state` give the rule for any pair of materials)."""
 
     geometry: Shape
     materials: tuple                 # of Material; index 0 fills the domain unless ``material`` names another
@@ -35,6 +38,7 @@ class Scene:
     fem: FemSettings = field(default_factory=FemSettings)
     name: str = "scene"
     material: str = ""               # name of the domain's material ("" = the first)
+    interfaces: tuple = ()           # of Interface: bonds between two named materials
 
     def __post_init__(self):
         if not self.materials:
@@ -68,6 +72,35 @@ class Scene:
             h = 1e-6 * math.sqrt(self.geometry.area)
             if not dom.buffer(h).contains(reg.shape.to_shapely()):
                 raise SceneError(f"region {reg.name!r} extends outside the domain", f"regions[{k}]")
+        self._check_interfaces(names)
+        if self.physics.fracture and not self.can_break:
+            raise SceneError("fracture is on but nothing can break or touch: no material and no interface "
+                             "has a fracture criterion and no interface is unlinked; give a material "
+                             "'fracture' table (or an [[interfaces]] entry), or set physics.fracture = false",
+                             "physics.fracture")
+
+    def _check_interfaces(self, names):
+        object.__setattr__(self, "interfaces", tuple(self.interfaces))
+        seen = {}
+        for k, itf in enumerate(self.interfaces):
+            p = f"interfaces[{k}]"
+            if not isinstance(itf, Interface):
+                raise SceneError(f"expected an Interface, got {type(itf).__name__}", p)
+            for j, mname in enumerate(itf.materials):
+                if mname not in names:
+                    raise SceneError(f"unknown material {mname!r}; defined: {names}", f"{p}.materials[{j}]")
+            if itf.materials[0] == itf.materials[1]:
+                raise SceneError(f"an interface joins two different materials, got {itf.materials[0]!r} twice",
+                                 f"{p}.materials")
+            if itf.key in seen:
+                raise SceneError(f"the pair {list(itf.materials)} already has an interface entry, "
+                                 f"interfaces[{seen[itf.key]}]; give each pair once", f"{p}.materials")
+            seen[itf.key] = k
+            mi, mj = (self.material_index(n) for n in itf.materials)
+            if itf.state == "unlinked" and self.pair_friction(mi, mj) is None:
+                raise SceneError(f"an unlinked interface needs a friction law: give {p}.friction or a "
+                                 f"'friction' for material {itf.materials[0]!r} or {itf.materials[1]!r}",
+                                 f"{p}.friction")
 
     # ------------------------------------------------------------------ queries
     @property
@@ -101,6 +134,57 @@ class Scene:
                 if area > rel_tol * self.geometry.area:
                     out.append((self.regions[i].name, self.regions[j].name, float(area)))
         return out
+
+    # ------------------------------------------------------------------ fracture and contact
+    @property
+    def can_break(self) -> bool:
+        """Whether any bond could break or any pair touch: a material or an interface has a fracture
+        criterion, or an interface is unlinked."""
+        return (any(m.fracture is not None for m in self.materials)
+                or any(i.fracture is not None or i.state == "unlinked" for i in self.interfaces))
+
+    def interface(self, mi: int, mj: int):
+        """The :class:`~scene.fracture.Interface` entry between materials ``mi`` and ``mj`` (indices),
+        or None."""
+        key = frozenset((self.materials[mi].name, self.materials[mj].name))
+        for itf in self.interfaces:
+            if itf.key == key:
+                return itf
+        return None
+
+    def pair_fracture(self, mi: int, mj: int) -> Fracture | None:
+        """The fracture law of a bond between materials ``mi`` and ``mj`` (indices): the material's
+        own for ``mi == mj``; the interface entry's if it has one; else the weaker of the two
+        materials' (smaller plane-stress tensile strength, ties by shear; a material without a law
+        never breaks, so the other's applies). None: the pair never breaks."""
+        a, b = self.materials[mi], self.materials[mj]
+        if mi == mj:
+            return a.fracture
+        itf = self.interface(mi, mj)
+        if itf is not None and itf.fracture is not None:
+            return itf.fracture
+        return weaker(a.fracture, b.fracture)
+
+    def pair_friction(self, mi: int, mj: int) -> Friction | None:
+        """The friction law of a contact between materials ``mi`` and ``mj``: the interface entry's if
+        it has one; the material's for ``mi == mj``; else the one with the smaller mu_static (the one
+        given, if only one material has friction). None: neither has one."""
+        a, b = self.materials[mi], self.materials[mj]
+        if mi != mj:
+            itf = self.interface(mi, mj)
+            if itf is not None and itf.friction is not None:
+                return itf.friction
+        if mi == mj or b.friction is None:
+            return a.friction
+        if a.friction is None:
+            return b.friction
+        return b.friction if b.friction.mu_static < a.friction.mu_static else a.friction
+
+    def pair_state(self, mi: int, mj: int) -> str:
+        """The initial state of the pairs between materials ``mi`` and ``mj``: "linked" unless an
+        interface entry says "unlinked"."""
+        itf = self.interface(mi, mj) if mi != mj else None
+        return itf.state if itf is not None else "linked"
 
     def bcs_on(self, part: str):
         return [bc for bc in self.bcs if bc.part == part]
@@ -148,7 +232,7 @@ def _tables(value, path: str) -> list:
     return value
 
 
-_TOP_KEYS = {"scene", "physics", "materials", "geometry", "regions", "bc", "loading", "dem", "fem"}
+_TOP_KEYS = {"scene", "physics", "materials", "geometry", "regions", "interfaces", "bc", "loading", "dem", "fem"}
 
 
 def scene_from_dict(d: dict, base_dir: Path | None = None) -> Scene:
@@ -185,9 +269,6 @@ def scene_from_dict(d: dict, base_dir: Path | None = None) -> Scene:
             raise SceneError(f"a material name must be a non-empty string, got {mname!r}", f"{p}.name")
         if "hardening" in m:
             m["hardening"] = _table(m["hardening"], f"{p}.hardening")
-        if "fracture" in m:
-            raise SceneError(f"fracture is not implemented yet, got {m['fracture']!r}; allowed: no "
-                             "'fracture' key", f"{p}.fracture")
         mats.append(material(mname, path=p, **m))
 
     geo = _table(d.get("geometry"), "geometry")
@@ -205,6 +286,9 @@ def scene_from_dict(d: dict, base_dir: Path | None = None) -> Scene:
             raise SceneError("a region needs a 'material'", f"{p}.material")
         regions.append(Region(rname, make_shape(r, p), rmat))
 
+    interfaces = tuple(make_interface(t, f"interfaces[{k}]")
+                       for k, t in enumerate(_tables(d.get("interfaces"), "interfaces")))
+
     bcs = tuple(make_bc(b, set(shape.parts), f"bc[{k}]", shape.periodic)
                 for k, b in enumerate(_tables(d.get("bc"), "bc")))
 
@@ -219,7 +303,7 @@ def scene_from_dict(d: dict, base_dir: Path | None = None) -> Scene:
     fem = settings_from_dict(FemSettings, _table(d.get("fem"), "fem"), "fem")
     if fem.mesh_file and base_dir is not None and not Path(fem.mesh_file).is_absolute():
         fem = replace(fem, mesh_file=str(Path(base_dir) / fem.mesh_file))
-    return Scene(shape, tuple(mats), bcs, tuple(regions), loading, physics, dem, fem, name, dom_mat)
+    return Scene(shape, tuple(mats), bcs, tuple(regions), loading, physics, dem, fem, name, dom_mat, interfaces)
 
 
 def load_scene(path, edit=None) -> Scene:

@@ -16,12 +16,20 @@ class Physics:
     plane: str = "strain"        # "strain" | "stress"
     thickness: float = 1.0       # m (out-of-plane size of the 2D body)
     plasticity: str = "auto"     # "auto" (on iff a material has a yield stress) | "off"
-    fracture: bool = False       # bond breaking (later issue); true is refused: not implemented yet
+    fracture: bool = False       # bond breaking and contacts (DEM; the FEM ignores them)
+    gravity: tuple = (0.0, 0.0)  # body force per unit mass [gx, gy], m/s^2
 
     def __post_init__(self):
-        if self.fracture is not False:
-            raise SceneError(f"fracture is not implemented yet, got {self.fracture!r}; allowed: false",
-                             "physics.fracture")
+        if not isinstance(self.fracture, bool):
+            raise SceneError(f"expected true or false, got {self.fracture!r}", "physics.fracture")
+        object.__setattr__(self, "gravity", check_pair(self.gravity, "physics.gravity"))
+
+
+def check_pair(value, path: str) -> tuple[float, float]:
+    """A vector [x, y] of two finite numbers as a tuple of floats; errors name ``path``."""
+    if isinstance(value, str) or not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise SceneError(f"expected a vector of two numbers [x, y], got {value!r}", path)
+    return (check_number(value[0], f"{path}[0]"), check_number(value[1], f"{path}[1]"))
 
 
 @dataclass(frozen=True)
@@ -107,6 +115,8 @@ def settings_from_dict(cls, spec: dict | None, path: str):
         rule = dict(_RULES.get(key, {}))
         if "choices" in rule:
             args[key] = check_choice(val, p, rule["choices"])
+        elif isinstance(default, tuple):
+            args[key] = check_pair(val, p)
         elif isinstance(default, bool):
             if not isinstance(val, bool):
                 raise SceneError(f"expected true or false, got {val!r}", p)

@@ -2,9 +2,9 @@
 
 One place for the refusals the solvers share, so that ``demfem check``, the DEM and the FEM say
 the same thing: :func:`unsupported` lists, per solver, the scene features it cannot compute (each a
-:class:`~scene.SceneError` naming the field); :func:`require` raises the first. Fracture
-(``physics.fracture``, ``materials[k].fracture``) is refused for every solver when the scene is
-read (not implemented yet), so it never gets this far.
+:class:`~scene.SceneError` naming the field); :func:`require` raises the first. Fracture,
+friction, interfaces and gravity are DEM features: the FEM ignores them and :func:`warnings` says
+so, as it does for fracture criteria given while ``physics.fracture`` is false.
 """
 from __future__ import annotations
 
@@ -33,11 +33,32 @@ def require(scene, solver: str) -> None:
         raise bad[0]
 
 
-def warnings(scene) -> list[str]:
-    """Things a valid scene does that are easy to get wrong, one line each (``check`` prints them):
-    overlapping regions (the later region's material wins where they overlap)."""
+def warnings(scene, solver: str | None = None) -> list[str]:
+    """Things a valid scene does that are easy to get wrong, one line each (``check`` prints them, a
+    FEM run those for ``solver="fem"``): overlapping regions (the later region's material wins where
+    they overlap); fracture criteria or unlinked interfaces while ``physics.fracture`` is false
+    (ignored); and, unless ``solver`` is "dem", the DEM-only features the FEM ignores (fracture,
+    friction, interfaces, gravity)."""
+    if solver is not None and solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {list(SOLVERS)}, got {solver!r}")
     out = []
     for a, b, area in scene.overlapping_regions():
         out.append(f"regions {a!r} and {b!r} overlap ({area:.3g} m^2): the later one, {b!r}, gives the material "
                    "there")
+    ph = scene.physics
+    if not ph.fracture:
+        given = [f"materials[{k}].fracture" for k, m in enumerate(scene.materials) if m.fracture is not None]
+        given += [f"interfaces[{k}].fracture" for k, i in enumerate(scene.interfaces) if i.fracture is not None]
+        if given:
+            out.append(f"fracture criteria given but physics.fracture is false: they are ignored ({', '.join(given)})")
+        unl = [f"interfaces[{k}]" for k, i in enumerate(scene.interfaces) if i.state == "unlinked"]
+        if unl:
+            out.append(f"unlinked interfaces given but physics.fracture is false: they stay linked ({', '.join(unl)})")
+    if solver != "dem":
+        if ph.fracture:
+            out.append("physics.fracture is true: the FEM ignores fracture, friction and interfaces (it solves the "
+                       "unbroken elastic(-plastic) body)")
+        if ph.gravity != (0.0, 0.0):
+            out.append(f"physics.gravity = [{ph.gravity[0]:g}, {ph.gravity[1]:g}] m/s^2: the FEM ignores gravity "
+                       "(no body force); the DEM applies it")
     return out
