@@ -153,7 +153,16 @@ CASES = [
     ("unknown_top_level", {"bcs": []}, "bcs", None),
     ("unknown_scene_key", {"scene.author": "me"}, "scene.author", None),
     ("unknown_dem_key", {"dem.spacingg": 0.1}, "dem.spacingg", None),
-    ("unknown_physics_key", {"physics": {"plane": "strain", "gravity": 9.81}}, "physics.gravity", None),
+    ("unknown_physics_key", {"physics": {"plane": "strain", "body_force": 9.81}}, "physics.body_force", None),
+    ("gravity_not_a_pair", {"physics": {"plane": "strain", "gravity": 9.81}}, "physics.gravity", "9.81"),
+    ("fracture_negative_strength", {"materials[0].fracture": {"criterion": "hmh", "sigma_c": -5e6}},
+     "materials[0].fracture.sigma_c", "-5e+06"),
+    ("dp_compressive_below_tensile", {"materials[0].fracture": {"criterion": "drucker-prager", "tensile": 3e7,
+                                                                "compressive": 3e6}},
+     "materials[0].fracture.compressive", "3e+06"),
+    ("friction_negative", {"materials[0].friction": -0.5}, "materials[0].friction", "-0.5"),
+    ("interface_unknown_material", {"interfaces": [{"materials": ["al", "steel"]}]}, "interfaces[0].materials[1]",
+     "steel"),
     ("bad_plane", {"physics": {"plane": "3d"}}, "physics.plane", "3d"),
     ("dem_negative_spacing", {"dem.spacing": -0.01}, "dem.spacing", "-0.01"),
     ("dem_bad_packing", {"dem.packing": "fcc"}, "dem.packing", "fcc"),
@@ -343,13 +352,14 @@ def test_scene_malformed_tables(text, key, tmp_path):
     assert e.value.path.startswith(key)
 
 
-def test_cli_dem_fracture_not_available(tmp_path, capsys):
-    """Bond breaking is not implemented in the DEM: one line naming it, exit 2, no output folder."""
+def test_cli_dem_fracture_with_nothing_to_break(tmp_path, capsys):
+    """physics.fracture = true without any fracture criterion or unlinked interface: one line naming
+    physics.fracture, exit 2, no output folder."""
     d = variant(physics={"fracture": True})
     f = tmp_path / "s.toml"
     f.write_text(to_toml(d))
     assert cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
-    assert_one_line_error(capsys.readouterr().err, "fracture")
+    assert_one_line_error(capsys.readouterr().err, "physics.fracture", "nothing can break")
     assert not (tmp_path / "o").exists()
 
 

@@ -127,6 +127,8 @@ def check_defaults(text: str) -> int:
             f = {f.name: f for f in fields(classes[table])}.get(key)
             if f is None:
                 raise AssertionError(f"README {where}: {classes[table].__name__} has no field {key!r}")
+            if isinstance(f.default, tuple) and isinstance(value, list):
+                value = tuple(value)            # a TOML array states a tuple default (physics.gravity)
             if f.default is MISSING or f.default != value or type(f.default) is not type(value):
                 raise AssertionError(f"README {where} = {value!r}, but {classes[table].__name__}.{key} "
                                      f"defaults to {f.default!r}")

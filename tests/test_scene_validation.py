@@ -18,9 +18,11 @@ def disc(name, x, y, r=0.02, mat="steel"):
 # (id, dict edits, expected key path, expected text in the message)
 CASES = [
     ("material_fracture_string", {"materials[0].fracture": "banana"}, "materials[0].fracture", "'banana'"),
-    ("material_fracture_table", {"materials[0].fracture": {"strength": 1e6}}, "materials[0].fracture",
-     "not implemented yet"),
-    ("physics_fracture_true", {"physics": {"fracture": True}}, "physics.fracture", "not implemented yet"),
+    ("material_fracture_table", {"materials[0].fracture": {"strength": 1e6}}, "materials[0].fracture.criterion",
+     "needs a 'criterion'"),
+    ("material_fracture_bad_strength", {"materials[0].fracture": {"criterion": "hmh", "sigma_c": -1e6}},
+     "materials[0].fracture.sigma_c", "-1e+06"),
+    ("physics_fracture_true", {"physics": {"fracture": True}}, "physics.fracture", "nothing can break"),
     ("physics_fracture_string", {"physics": {"fracture": "yes"}}, "physics.fracture", "'yes'"),
     ("scene_name_number", {"scene.name": 42}, "scene.name", "42"),
     ("scene_name_empty", {"scene.name": ""}, "scene.name", "''"),
@@ -48,11 +50,20 @@ def test_fracture_false_and_no_key_are_valid():
     assert not scene_from_dict(edit({"physics": {"fracture": False}})).physics.fracture
 
 
-def test_fracture_is_refused_for_both_solvers_before_they_start():
-    """The refusal is at scene construction, so the DEM, the FEM and check share it."""
-    from scene import Physics
-    with pytest.raises(SceneError, match=r"^physics.fracture: fracture is not implemented yet, got True"):
-        Physics(fracture=True)
+def test_fracture_true_with_a_criterion_is_valid_and_checked_by_the_scene():
+    """physics.fracture = true is accepted (issue 13); the scene, not Physics, refuses it when nothing
+    could break, so the DEM, the FEM and check share the refusal."""
+    from scene import HMH, Physics
+    assert Physics(fracture=True).fracture is True
+    with pytest.raises(SceneError, match=r"^physics.fracture: expected true or false, got 'yes'"):
+        Physics(fracture="yes")
+    sc = scene_from_dict(edit({"physics": {"fracture": True},
+                               "materials[0].fracture": {"criterion": "hmh", "sigma_c": 5e6}}))
+    assert sc.physics.fracture and sc.materials[0].fracture.criterion == HMH(5e6)
+    assert warnings(sc, "dem") == [] and "the FEM ignores fracture" in warnings(sc)[0]
+    off = scene_from_dict(edit({"materials[0].fracture": {"criterion": "hmh", "sigma_c": 5e6}}))
+    assert warnings(off) == ["fracture criteria given but physics.fracture is false: they are ignored "
+                             "(materials[0].fracture)"]
 
 
 def test_overlapping_regions_warn_with_both_names():
