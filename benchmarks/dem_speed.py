@@ -18,17 +18,22 @@ import time
 import numpy as np
 
 
-def bench_scene(n_target: int, mean_stress="stable", model="many-body", plastic="off", surface="bonded"):
+def bench_scene(n_target: int, mean_stress="stable", model="many-body", plastic="off", surface="bonded",
+                fracture=False):
     """``plastic``: "off" (elastic material), "idle" (a yield stress the run never reaches: the
     plasticity passes run, nothing yields) or "yielding" (a perfectly plastic material with a
-    yield stress of 1 kPa, stretched by :func:`measure`: every element yields every step)."""
+    yield stress of 1 kPa, stretched by :func:`measure`: every element yields every step).
+    ``fracture``: a fracture-capable scene (physics.fracture, an HMH criterion of 1e30 Pa: every
+    bond evaluates its pair stress tensor and criterion each step, nothing breaks)."""
     from scene import DemSettings, Physics, Rectangle, Scene, material
 
     side = math.sqrt(n_target / (2 / math.sqrt(3)))
     plastic_kw = {"off": {}, "idle": dict(yield_stress=250e6, hardening={"kind": "linear", "H": 1e9}),
                   "yielding": dict(yield_stress=1e3)}[plastic]
+    if fracture:
+        plastic_kw["fracture"] = {"criterion": "hmh", "sigma_c": 1e30}
     mat = material("steel", rho=7800.0, E=200e9, nu=0.3, **plastic_kw)
-    return Scene(Rectangle(0, 0, side, side), (mat,), physics=Physics(plane="strain"),
+    return Scene(Rectangle(0, 0, side, side), (mat,), physics=Physics(plane="strain", fracture=bool(fracture)),
                  dem=DemSettings(spacing=1.0, damping="none", mean_stress=mean_stress, model=model, surface=surface))
 
 
@@ -73,6 +78,8 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=5, help="timed chunks per size and thread count")
     ap.add_argument("--surface", default="bonded", choices=["bonded", "closed"],
                     help="dem.surface: the paper's (5) or the closed surface cells (dem.surface)")
+    ap.add_argument("--fracture", action="store_true",
+                    help="a fracture-capable scene where nothing breaks (criterion evaluated every step)")
     ap.add_argument("--json", default="")
     a = ap.parse_args(argv)
     rows = []
@@ -81,6 +88,8 @@ def main(argv=None):
     for n in a.sizes:
         for th in a.threads:
             kw = dict(surface=a.surface) if a.surface != "bonded" else {}  # (older trees: no such setting)
+            if a.fracture:
+                kw["fracture"] = True
             r = measure(int(n), th, repeats=a.repeats, mean_stress=a.mean_stress, model=a.model, plastic=a.plastic,
                         **kw)
             rows.append(r)

@@ -20,8 +20,13 @@ from scene.io import atomic_write as _atomic_write
 from scene.io import atomic_write_text as _atomic_write_text
 from scene.io import remove_stale_temporaries
 
+from .fracture import MODES, cracks, damage, energies
+
 POINT_FIELDS = ("displacement", "velocity", "sxx", "syy", "sxy", "szz", "mean_stress", "intensity",
-                "radius", "material_id", "rotation", "equivalent_plastic_strain", "return_coefficient")
+                "radius", "material_id", "rotation", "equivalent_plastic_strain", "return_coefficient", "damage")
+#: cell data of the crack files (one line cell per broken bond: its contact face)
+CRACK_FIELDS = ("time", "mode", "value", "energy", "state", "bond")
+CRACK_COLUMNS = ("bond", "time", "x", "y", "nx", "ny", "half_length", "mode", "value", "energy", "state")
 
 
 def atomic_write(path, write, mode="wb"):
@@ -57,7 +62,47 @@ def frame_data(sim) -> dict:
         # (1: elastic; zeros and ones for elastic scenes)
         "equivalent_plastic_strain": np.asarray(sim.state.ep, float).copy(),
         "return_coefficient": np.asarray(sim.state.Mi, float).copy(),
+        # fracture: the fraction of the element's bonds that are broken (zeros without fracture)
+        "damage": damage(sim),
     }
+
+
+def write_cracks_vtu(path, sim):
+    """The crack path as VTK line cells, one per broken bond: its contact face (the segment of
+    half-length S/2 through the contact point, normal to the bond), with the cell data
+    :data:`CRACK_FIELDS` (time of breaking, s; mode, index into ``dem.fracture.MODES``; criterion
+    ratio; released energy, J; the pair state now; the bond). ParaView draws the crack."""
+    import meshio
+
+    c = cracks(sim)
+    n = len(c["bond"])
+    tx, ty = -c["ny"], c["nx"]
+    pts = np.zeros((2 * n, 3))
+    pts[0::2, 0] = c["x"] - c["half_length"] * tx
+    pts[0::2, 1] = c["y"] - c["half_length"] * ty
+    pts[1::2, 0] = c["x"] + c["half_length"] * tx
+    pts[1::2, 1] = c["y"] + c["half_length"] * ty
+    cells = [("line", np.arange(2 * n, dtype=np.int64).reshape(-1, 2))]
+    data = {k: [np.asarray(c[k], float)] for k in CRACK_FIELDS}
+    mesh = meshio.Mesh(pts, cells, cell_data=data)
+    atomic_write(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"), mode=None)
+
+
+def write_crack_csv(path, sim):
+    """The crack log: one row per broken bond, in order of breaking (:func:`dem.fracture.cracks`;
+    SI units, the mode by name)."""
+    c = cracks(sim)
+    lines = [",".join(CRACK_COLUMNS)]
+    for k in range(len(c["bond"])):
+        row = []
+        for col in CRACK_COLUMNS:
+            v = c[col][k]
+            if col == "mode":
+                row.append(MODES[int(v)])
+            else:
+                row.append(str(int(v)) if col in ("bond", "state") else repr(float(v)))
+        lines.append(",".join(row))
+    atomic_write_text(path, "\n".join(lines) + "\n")
 
 
 def write_vtu(path, points_xy, point_data: dict):
@@ -129,6 +174,11 @@ class VtuWriter:
         fname = f"{self.prefix}_{k:05d}.vtu"
         write_vtu(self.out_dir / fname, sim.state.x, frame_data(sim))
         self.entries.append((t, fname))
+        if sim.contacts:  # the crack path of this frame beside it, with its own index
+            write_cracks_vtu(self.out_dir / f"{self.prefix}_cracks_{k:05d}.vtu", sim)
+            atomic_write_text(self.out_dir / f"{self.prefix}_cracks.pvd",
+                              pvd_text([(tt, f.replace(self.prefix + "_", self.prefix + "_cracks_", 1))
+                                        for tt, f in self.entries]))
         atomic_write_text(self.pvd_path, pvd_text(self.entries))
         return self.out_dir / fname
 
@@ -187,10 +237,28 @@ def summary(sim, wall_time=None, verdict=None) -> dict:
         "max_displacement": float(np.max(np.hypot(*sim.displacement.T))) if sim.n else 0.0,
         "max_equivalent_plastic_strain": float(np.max(ep)) if sim.n else 0.0,
         "n_plastic": int(np.sum(ep > 0.0)),
+        "fracture": fracture_summary(sim),
         **v,
         "wall_time": wall_time,
         "history": {"columns": list(sim.history.columns), "rows": sim.history.as_array()},
     })
+
+
+def fracture_summary(sim) -> dict | None:
+    """Broken bonds by mode, pair states now, energies released and dissipated (None without
+    fracture)."""
+    if not sim.contacts:
+        return None
+    from .state import LINKED, SEPARATED, SLIP, STICK
+
+    c = cracks(sim)
+    st = sim.state.status
+    return {"n_broken": int(len(c["bond"])),
+            "by_mode": {m: int(np.sum(c["mode"] == k)) for k, m in enumerate(MODES)},
+            "pairs": {"linked": int(np.sum(st == LINKED)), "stick": int(np.sum(st == STICK)),
+                      "slip": int(np.sum(st == SLIP)), "separated": int(np.sum(st == SEPARATED))},
+            "first_break_time": float(c["time"][0]) if len(c["time"]) else None,
+            "energy": energies(sim)}
 
 
 def write_summary_json(sim, path, wall_time=None, verdict=None) -> dict:

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .output import VtuWriter, clean_outputs, write_summary_json
+from .output import VtuWriter, clean_outputs, write_crack_csv, write_summary_json
 from .progress import Progress
 from .simulation import Simulation, SimulationError
 from .state import State
@@ -338,6 +338,8 @@ def run_scene(scene, out_dir, progress=True, resume=None, until=None, chunk=CHUN
             conv = sim.unbalanced_ratio <= d.equilibrium_tol and verdict["failure"] is None
         verdict["converged"] = conv
         summ = write_summary_json(sim, out / "summary.json", wall_time=time.perf_counter() - wall0, verdict=verdict)
+        if sim.contacts:  # the crack log (the crack path is in the frames' dem_cracks_*.vtu)
+            write_crack_csv(out / "cracks.csv", sim)
     if strict and verdict["failure"] is not None:
         raise EquilibriumError(verdict["failure"], sim, summ)
     return sim
