@@ -22,7 +22,9 @@ random/closed; ``--packing`` and ``--surface`` of equal length pair up, otherwis
   centre lies within 2 d of the interface r = R, in four bands ``in2`` (R - 2d, R - d], ``in1`` (R - d, R],
   ``out1`` (R, R + d], ``out2`` (R + d, R + 2d]: per band the tensor error vs the FEM at the same centres
   (``coupling.compare(...)["all.tensor.l2"]``) and the worst element (|s - f| / max |f| over the band, xx, yy,
-  xy components); the same error with the elements on the symmetry edges (surface layer 0) left out.
+  xy components); the same error with the elements on the symmetry edges (surface layer 0) left out. The
+  FEM stress there is the element's own (``FemResult.element_stress_at``): the nodal stress is a continuous
+  L2 projection that smears the jump at the interface (``*.projected.tensor_l2``: against it).
 
 The references differ: this square plate's FEM SCF at the hole edge is 3.35 (uniaxial, 6.7 % above
 Heywood's long strip, 3.14) and 4.63 (pure shear, 16 % above the infinite plate's 4), measured at
@@ -148,7 +150,9 @@ def inclusion_metrics(contrast="stiff", packing="hex", surface="bonded", size="q
     res, t_fem = run_fem(sc)
     x, s, w = sim.packing.x, sim.stress(), sim.packing.area
     r = np.hypot(x[:, 0], x[:, 1])
-    f = fem_to_dem(res, x)["stress"]
+    f = res.element_stress_at(x)
+    f = np.where(np.isfinite(f), f, fem_to_dem(res, x)["stress"])
+    fp = fem_to_dem(res, x)["stress"]
     off = surface_layers(sim.packing) >= 1
     out = dict(case=f"inclusion-{contrast}", packing=packing, surface=surface, R_over_d=R / d, elements=sim.n,
                mesh_size=sc.fem.mesh_size, dem_wall_s=t_dem, fem_wall_s=t_fem)
@@ -161,6 +165,7 @@ def inclusion_metrics(contrast="stiff", packing="hex", surface="bonded", size="q
         worst = max(worst, out[f"{name}.tensor_l2"])
         mo = m & off
         out[f"{name}.off_surface.tensor_l2"] = float(compare(s[mo], f[mo], w[mo])["all.tensor.l2"])
+        out[f"{name}.projected.tensor_l2"] = float(compare(s[m], fp[m], w[m])["all.tensor.l2"])
     out["bands_max_tensor_l2"] = worst
     return out
 
@@ -182,6 +187,7 @@ INCL_ROWS = ([(f"{b}.tensor_l2", f"{b}: tensor error vs FEM", "%") for b in BAND
              + [(f"{b}.worst", f"{b}: worst element", "%") for b in BANDS]
              + [(f"{b}.off_surface.tensor_l2", f"{b}: tensor error, symmetry-edge elements left out", "%")
                 for b in BANDS]
+             + [(f"{b}.projected.tensor_l2", f"{b}: tensor error vs the projected FEM stress", "%") for b in BANDS]
              + [(f"{b}.n", f"{b}: elements", "d") for b in BANDS])
 
 

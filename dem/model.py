@@ -278,7 +278,7 @@ def build_model(scene, packing: Packing) -> Model:
         raise SceneError(f"dem.surface = 'closed' needs the many-body model with the stable mean-stress scheme, got "
                          f"model {dem.model!r}, mean_stress {dem.mean_stress!r}; use surface = 'bonded'",
                          "dem.surface")
-    surface, tg = build_surface(packing, t, V, Keff, enabled=closed)
+    surface, tg, own = build_surface(packing, t, V, Keff, enabled=closed, mat_id=ids)
     # volumetric weights: the paper's K_eff q S / (V r0) on closed cells; on the cells their bonds do
     # not close (dem.surface) none in adj_f, and in adj_t, in double precision (they can be large and
     # of both signs), the least-squares weight w = K_eff (q S / r0) T^-1 n_dir split into its part along
@@ -293,6 +293,7 @@ def build_model(scene, packing: Packing) -> Model:
         tgo = tg[surface.cslot[owner_s[k]]]
         wv = (Keff[owner_s[k]] * adj_q[k] * St[adj_b[k]] / r0[adj_b[k]])[:, None] * np.column_stack(
             [tgo[:, 0] * ndir[:, 0] + tgo[:, 2] * ndir[:, 1], tgo[:, 2] * ndir[:, 0] + tgo[:, 1] * ndir[:, 1]])
+        wv[own[surface.cslot[owner_s[k]]] & (ids[owner_s[k]] != ids[adj_nb[k]])] = 0.0
         adj_t[k, 0] = wv[:, 0] * nb_[:, 0] + wv[:, 1] * nb_[:, 1]
         adj_t[k, 1] = wv[:, 1] * nb_[:, 0] - wv[:, 0] * nb_[:, 1]
     slot = np.empty((nb, 2), dtype=np.int64)

@@ -24,6 +24,13 @@ tensor error 46 %). Every element with ``|T_i / V_i - I| > CLOSED_RTOL`` gets, b
   ``G = (sum_j (q S / r) du (x) n) T_i^-1`` is exact for every affine field, so
   ``dtheta = tr G = sum_j w_j . du_j`` with ``w_j = (q S / r) T_i^-1 n_j``, kept in double
   precision in the bond's frame (normal and tangential parts, ``Model.adj_t``);
+* next to a **material interface** (a bond to an element of another material, ``mat_id``), the
+  gradient is fitted to the bonds to its own material alone (T over those bonds, zero weight on
+  the bonds across): the displacement has a kink there and a bond across spans both strains
+  (inclusion at R/d = 10: first-layer error 12.4 / 11.3 % -> 4.5 / 6.6 % stiff, 6.6 / 14.1 % ->
+  3.8 / 10.9 % soft, the rest at the cells where the interface meets a symmetry edge); cells with
+  too few bonds to their own material (:data:`OWN_FIT_MIN`) keep all; the average stress uses
+  every bond (the traction is continuous);
 * a **slaved rotation**: the element's rotation increment is the rotation of the same gradient,
   ``(G_yx - G_xy) / 2`` of the last step's increments, instead of the integral of its moment
   (whose balance misses the open faces: a surface element turned under a shear stress). A
@@ -74,6 +81,10 @@ CLOSED_RTOL = 1e-6
 QE_SCALE = 0.0
 #: smallest eigenvalue of T_i / V below which the volumetric gradient also uses the face
 SINGULAR = 0.05
+#: smallest eigenvalue of T_i / V over the bonds to an element's own material for which an
+#: element next to a material interface fits its gradient to those bonds alone (below it, a cell
+#: with too few neighbours of its own material, all its bonds; see the module docstring)
+OWN_FIT_MIN = 0.1
 
 
 def _sym_inv(T):
@@ -82,14 +93,16 @@ def _sym_inv(T):
     return np.column_stack([T[:, 1, 1] / det, T[:, 0, 0] / det, -0.5 * (T[:, 0, 1] + T[:, 1, 0]) / det])
 
 
-def closure(packing, thickness):
+def closure(packing, thickness, bonds=None):
     """Per element: ``T_i = sum_j q S n (x) n`` (N, 2, 2) and the area vector of the missing faces
-    ``A_e = -sum_j S n`` (N, 2), thickness included."""
+    ``A_e = -sum_j S n`` (N, 2), thickness included; ``bonds`` (bool per bond): only those."""
     p = packing
     dx = p.bond_vectors()
     n_ = dx / np.linalg.norm(dx, axis=1)[:, None]
     # (q and S t rounded as the kernels hold them, single precision: T then matches their sums)
     St = (p.S * thickness).astype(np.float32).astype(np.float64)
+    if bonds is not None:
+        St = np.where(bonds, St, 0.0)
     qi = p.qi.astype(np.float32).astype(np.float64)
     qj = p.qj.astype(np.float32).astype(np.float64)
     T = np.zeros((p.n, 2, 2))
@@ -102,15 +115,19 @@ def closure(packing, thickness):
     return T, A
 
 
-def build_surface(packing, thickness, V, Keff, enabled=True):
-    """The :class:`Surface` bundle and the volumetric-weight matrices of the corrected elements:
-    ``(surface, Tg_inv)`` with ``Tg_inv`` (M, 3) [xx, yy, xy], row c the inverse the volumetric
-    gradient of element ``clist[c]`` uses. ``enabled`` false (``dem.surface = "bonded"``, the
-    paper's formulas): no element is corrected."""
+def build_surface(packing, thickness, V, Keff, enabled=True, mat_id=None):
+    """The :class:`Surface` bundle, the volumetric-weight matrices of the corrected elements and
+    which of them fit their gradient to their own material only: ``(surface, Tg_inv, own)`` with
+    ``Tg_inv`` (M, 3) [xx, yy, xy], row c the inverse the volumetric gradient of element
+    ``clist[c]`` uses, and ``own`` (M,) bool: that inverse is of T over the element's bonds to
+    elements of its own material (``mat_id``; see :data:`OWN_FIT_MIN`), whose weights are the only
+    ones in its fit. ``enabled`` false (``dem.surface = "bonded"``, the paper's formulas): no
+    element is corrected."""
     n = packing.n
     if not enabled:
         z = np.zeros((0, 3))
-        return Surface(np.full(n, -1, np.int32), np.zeros(0, np.int32), z, np.zeros((0, 2)), np.zeros(0)), z.copy()
+        return (Surface(np.full(n, -1, np.int32), np.zeros(0, np.int32), z, np.zeros((0, 2)), np.zeros(0)),
+                z.copy(), np.zeros(0, bool))
     T, A = closure(packing, thickness)
     Tn = T / V[:, None, None]
     dev = np.abs(Tn - np.eye(2)).max(axis=(1, 2))
@@ -131,7 +148,20 @@ def build_surface(packing, thickness, V, Keff, enabled=True):
     qe *= np.where(weak, 1.0, QE_SCALE)
     Te = Tc + (qe * La)[:, None, None] * ne[:, :, None] * ne[:, None, :]
     tinv = _sym_inv(Te)
-    tg = _sym_inv(np.where(weak[:, None, None], Te, Tc))
+    Tg = np.where(weak[:, None, None], Te, Tc)
+    own = np.zeros(len(clist), bool)
+    if mat_id is not None and len(clist):
+        # elements next to a material interface: their gradient from the bonds to their own
+        # material (the displacement kinks at the interface; a bond across it spans both strains)
+        same = mat_id[packing.bi] == mat_id[packing.bj]
+        if not same.all():
+            mixed = np.zeros(n, bool)
+            mixed[packing.bi[~same]] = mixed[packing.bj[~same]] = True
+            To = closure(packing, thickness, bonds=same)[0][clist]
+            eo = np.linalg.eigvalsh(To / V[clist, None, None])[:, 0]
+            own = mixed[clist] & ~weak & (eo >= OWN_FIT_MIN)
+            Tg = np.where(own[:, None, None], To, Tg)
+    tg = _sym_inv(Tg)
     surf = Surface(cslot, clist, np.ascontiguousarray(tinv), np.ascontiguousarray(qe[:, None] * ne),
                    np.ascontiguousarray(1.0 / Keff[clist]))
-    return surf, tg
+    return surf, tg, own

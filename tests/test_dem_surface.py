@@ -86,3 +86,47 @@ def test_patch_fails_without_the_surface_terms():
     the surface elements are far off."""
     err, surf = affine_run("hex", "strain", STRAINS["shear"], surface="bonded")
     assert err[surf].max() > 0.1
+
+
+@pytest.mark.parametrize("packing", ["hex-fitted", "random"])
+def test_own_material_fit_is_a_no_op_on_one_material(packing):
+    """The own-material gradient fit of the cells next to a material interface
+    (:func:`dem.surface.build_surface`, ``mat_id``) changes nothing on a one-material body."""
+    from dem.packing import make_packing
+    from dem.surface import build_surface
+
+    sc = square_scene(packing, "strain", [dict(part="left", kind="displacement", ux=0.0)])
+    p = make_packing(sc)
+    V, K = p.area * 1.0, np.full(p.n, 5e10)
+    a = build_surface(p, 1.0, V, K)
+    b = build_surface(p, 1.0, V, K, mat_id=np.zeros(p.n, np.int32))
+    assert not b[2].any()
+    for x, y in zip(list(a[0]) + [a[1]], list(b[0]) + [b[1]]):
+        assert np.array_equal(x, y)
+
+
+@pytest.mark.parametrize("contrast", ["stiff", "soft"])
+def test_own_material_fit_next_to_an_inclusion(contrast):
+    """Next to a material interface (fitted lattice) every cell with a bond across it fits its
+    gradient to its own material: zero least-squares weight on the bonds across, and its weights
+    still exact for an affine field over the rest (sum_k w_k (x) dx_k = K_eff I)."""
+    from benchmarks.registry import inclusion_scene
+    from dem.model import build_model
+    from dem.packing import make_packing
+
+    sc = inclusion_scene("quick", contrast)
+    p = make_packing(sc)
+    m = build_model(sc, p)
+    owner = np.repeat(np.arange(p.n), np.diff(m.adj_ptr))
+    cross = m.mat_id[owner] != m.mat_id[m.adj_nb]
+    mixed = np.unique(owner[cross])
+    assert len(mixed) >= 30 and np.all(m.surface.cslot[mixed] >= 0)
+    assert np.all(m.adj_t[cross] == 0.0)
+    dx = p.bond_vectors()[m.adj_b] * m.adj_f[:, 0, None]
+    nrm = dx / np.linalg.norm(dx, axis=1)[:, None] * m.adj_f[:, 0, None]   # the bond normal (i to j)
+    t = np.column_stack([-nrm[:, 1], nrm[:, 0]])
+    w = m.adj_t[:, 0, None] * nrm + m.adj_t[:, 1, None] * t
+    for e in mixed:
+        ks = np.arange(m.adj_ptr[e], m.adj_ptr[e + 1])
+        S = np.einsum("ka,kb->ab", w[ks], dx[ks]) / m.Keff[e]
+        assert np.abs(S - np.eye(2)).max() < 1e-5, (e, S)

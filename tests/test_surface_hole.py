@@ -3,7 +3,8 @@
 Kirsch: the verify suite's quarter plate (10 R wide) at R/d = 12, the FEM at h = 0.05 m (P2; its hoop
 stress at the DEM centres moves by < 0.5 % against h = 0.025 m, measured), uniaxial (``ty = S`` on 'top')
 and pure-shear (plus ``tx = -S`` on 'right') far fields. Inclusion: ``inclusion_scene("quick", ...)``
-(R/d = 10, FEM h = 0.05 m). The study with all packings is ``python -m benchmarks.surface_hole``; these
+(R/d = 10, FEM h = 0.05 m; the FEM stress of the element holding each DEM centre, which keeps the jump at the
+interface that the nodal projection smears). The study with all packings is ``python -m benchmarks.surface_hole``; these
 are its cases for hex-fitted / closed (the accepted treatment) and hex / bonded (the paper's, which fails).
 """
 from functools import lru_cache
@@ -86,10 +87,12 @@ def test_hole_checks_fail_with_bonded_hex(far):
     assert not scf_ok(m), (m["scf_dem"], m["scf_fem_centres"], m["scf_kx"], m["scf_fem"])
 
 
-INCLUSION_MISS = {"stiff": "measured in2/in1/out1/out2 3.9/12.4/10.5/2.8 % (interface rows fitted): the first element "
-                           "layer on each side of the interface misses",
-                  "soft": "measured in2/in1/out1/out2 1.7/11.7/10.6/3.1 % (interface rows fitted): the first element "
-                          "layer on each side of the interface misses"}
+INCLUSION_MISS = {"stiff": "measured in2/in1/out1/out2 1.64/4.54/6.61/1.48 % (own-material gradient fit, the FEM "
+                           "element's own stress): out1 misses, from the two cells where the interface meets a "
+                           "symmetry edge",
+                  "soft": "measured in2/in1/out1/out2 1.32/3.83/10.86/1.52 % (own-material gradient fit, the FEM "
+                          "element's own stress): out1 misses, from the two cells where the interface meets a "
+                          "symmetry edge"}
 
 
 @pytest.mark.parametrize("contrast", [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=INCLUSION_MISS[c]))
@@ -98,6 +101,18 @@ def test_inclusion_interface_layers_fitted_closed(contrast):
     m = inclusion(contrast, "hex-fitted", "closed")
     assert min(m[f"{b}.n"] for b in ("in2", "in1", "out1", "out2")) >= 10
     assert bands_ok(m), {b: m[f"{b}.tensor_l2"] for b in ("in2", "in1", "out1", "out2")}
+
+
+#: measured, symmetry-edge elements left out, in2/in1/out1/out2: stiff 1.16/3.93/4.07/0.91 %, soft
+#: 1.03/3.72/4.68/1.23 % (before the own-material fit: stiff 3.86/12.36/9.69/1.94 %, soft
+#: 1.57/6.58/9.83/1.72 %, against the same FEM stress)
+@pytest.mark.parametrize("contrast", ["stiff", "soft"])
+def test_inclusion_interface_layers_off_symmetry_edges_fitted_closed(contrast):
+    """The weaker reading that both contrasts meet: the four bands without the elements on the
+    symmetry edges (there the interface meets the surface row, whose cell straddles it)."""
+    m = inclusion(contrast, "hex-fitted", "closed")
+    errs = {b: m[f"{b}.off_surface.tensor_l2"] for b in ("in2", "in1", "out1", "out2")}
+    assert max(errs.values()) <= ACCEPT, errs
 
 
 @pytest.mark.parametrize("contrast", ["stiff", "soft"])
