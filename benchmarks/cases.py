@@ -490,8 +490,9 @@ def _inclusion(size):
                        "fem_vs_exact measures the finite-size effect"])
 
 
-# hex-fitted (interface rows too), closed surface. tiny (R/d = 5): inside_err_fem 0.0339 stiff, 0.0186
-# soft, layer 0 vs FEM 0.0351 / 0.0304; quick (R/d = 10): 0.0200 / 0.0066, layer 0 0.0234 / 0.0193
+# hex-fitted (interface rows too), closed surface. tiny (R/d = 5, before the own-material fit of the
+# interface cells): inside_err_fem 0.0339 stiff, 0.0186 soft, layer 0 vs FEM 0.0351 / 0.0304; quick (R/d =
+# 10): 0.0066 / 0.0084, layer 0 0.0183 / 0.0184 (before the own-material fit 0.0200 / 0.0066, 0.0234 / 0.0193)
 INCLUSION_TINY_TOL = {"stiff.inside_err_fem": ("<=", 0.06), "soft.inside_err_fem": ("<=", 0.06),
                       "stiff.layer0.tensor_l2": ("<=", 0.06), "soft.layer0.tensor_l2": ("<=", 0.06)}
 INCLUSION_TOL = {"stiff.inside_err_fem": ("<=", 0.05), "soft.inside_err_fem": ("<=", 0.05),
