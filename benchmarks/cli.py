@@ -262,6 +262,10 @@ def _run_in(a, scene, out, t0) -> int:
         return _error(f"the FEM solver is not available (fem.run: {e})", EXIT_USAGE)
     FemError = getattr(fem, "FemError", None) or RuntimeError
     from fem.solver import FemInterrupted
+    from scene.support import ignored
+
+    for w in ignored(scene, "fem"):     # fracture, friction, interfaces, gravity: DEM only
+        print(f"warning: {w}")
 
     got = []
 

@@ -55,6 +55,17 @@ def warnings(scene, solver: str | None = None) -> list[str]:
         if unl:
             out.append(f"unlinked interfaces given but physics.fracture is false: they stay linked ({', '.join(unl)})")
     if solver != "dem":
+        out += ignored(scene, "fem")
+    return out
+
+
+def ignored(scene, solver: str) -> list[str]:
+    """The scene features ``solver`` runs without (one line each; a FEM run prints them): the FEM
+    ignores fracture, friction, interfaces and gravity. The DEM ignores nothing."""
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {list(SOLVERS)}, got {solver!r}")
+    out, ph = [], scene.physics
+    if solver == "fem":
         if ph.fracture:
             out.append("physics.fracture is true: the FEM ignores fracture, friction and interfaces (it solves the "
                        "unbroken elastic(-plastic) body)")

@@ -506,3 +506,19 @@ def test_cli_run_refuses_fracture_with_nothing_to_break(tmp_path, capsys):
     assert cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     assert_one_line_error(capsys.readouterr().err, "physics.fracture", "nothing can break")
     assert not (tmp_path / "o").exists()
+
+
+def test_cli_fem_run_says_what_it_ignores(tmp_path, capsys):
+    from scene.support import ignored
+
+    d = edit({"physics": {"fracture": True, "gravity": [0.0, -9.81]}, F0: HMHF})
+    d["fem"] = {"mesh_size": 0.05, "order": 1}
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(d))
+    assert cli.main(["run", str(f), "--solver", "fem", "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "warning: physics.fracture is true: the FEM ignores fracture" in out
+    assert "warning: physics.gravity = [0, -9.81] m/s^2: the FEM ignores gravity" in out
+    sc = load_scene(f)
+    assert ignored(sc, "dem") == [] and len(ignored(sc, "fem")) == 2
+    assert ignored(scene_from_dict(edit({})), "fem") == []
