@@ -314,7 +314,14 @@ def cmd_check(a) -> int:
         txt = f"{m.name}: rho {m.rho:g}, E {m.E:.4g}, nu {m.nu:.4g}"
         if m.plastic:
             txt += f", yield {m.yield_stress:.4g} ({type(m.hardening).__name__})"
+        if m.fracture is not None:
+            txt += f"; fracture: {m.fracture.describe()}"
+        if m.friction is not None:
+            txt += f"; {m.friction.describe()}"
         rows.append((f"material[{k}]", txt))
+    for k, itf in enumerate(scene.interfaces):
+        parts = [itf.state] + [x.describe() for x in (itf.fracture, itf.friction) if x is not None]
+        rows.append((f"interface[{k}]", f"{itf.materials[0]} - {itf.materials[1]}: {'; '.join(parts)}"))
     for k, r in enumerate(scene.regions):
         rows.append((f"region[{k}]", f"{r.name}: {r.shape.kind} of {r.material}"))
     for k, bc in enumerate(scene.bcs):
@@ -325,7 +332,9 @@ def cmd_check(a) -> int:
     rows.append(("loading", f"{len(scene.loading.times) - 1} segments, duration {scene.loading.duration:g} s, "
                             f"final factor {scene.loading.factors[-1]:g}"))
     rows.append(("physics", f"plane {scene.physics.plane}, thickness {scene.physics.thickness:g} m, "
-                            f"plastic {scene.plastic}"))
+                            f"plastic {scene.plastic}, fracture {scene.physics.fracture}"
+                            + (f", gravity [{scene.physics.gravity[0]:g}, {scene.physics.gravity[1]:g}] m/s^2"
+                               if scene.physics.gravity != (0.0, 0.0) else "")))
     rows.append(("dem", f"{scene.dem.packing} packing, spacing {d:g} m, {dem_memory(scene)}"))
     rows.append(("fem", f"P{scene.fem.order}, {fem_memory(scene)}"))
     c_p = max(math.sqrt(m.p_wave_modulus(scene.physics.plane) / m.rho) for m in scene.materials)

@@ -350,6 +350,8 @@ def test_check_and_toml_round_trip(tmp_path, capsys):
     assert cli.main(["check", str(f)]) == 0
     out = capsys.readouterr().out
     assert "is valid" in out and "warning: physics.gravity = [0, -9.81] m/s^2: the FEM ignores gravity" in out
+    assert "fracture: HMH, sigma_c 5e+06 Pa; Coulomb friction, mu_static 0.6" in out
+    assert "al - steel: linked; Mohr-Coulomb, cohesion 2e+06 Pa, friction angle 35 deg" in out
 
 
 # --------------------------------------------------------------------------- bad input
