@@ -350,6 +350,8 @@ def test_check_and_toml_round_trip(tmp_path, capsys):
     assert cli.main(["check", str(f)]) == 0
     out = capsys.readouterr().out
     assert "is valid" in out and "warning: physics.gravity = [0, -9.81] m/s^2: the FEM ignores gravity" in out
+    assert "fracture: HMH, sigma_c 5e+06 Pa; Coulomb friction, mu_static 0.6" in out
+    assert "al - steel: linked; Mohr-Coulomb, cohesion 2e+06 Pa, friction angle 35 deg" in out
 
 
 # --------------------------------------------------------------------------- bad input
@@ -506,3 +508,19 @@ def test_cli_run_refuses_fracture_with_nothing_to_break(tmp_path, capsys):
     assert cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     assert_one_line_error(capsys.readouterr().err, "physics.fracture", "nothing can break")
     assert not (tmp_path / "o").exists()
+
+
+def test_cli_fem_run_says_what_it_ignores(tmp_path, capsys):
+    from scene.support import ignored
+
+    d = edit({"physics": {"fracture": True, "gravity": [0.0, -9.81]}, F0: HMHF})
+    d["fem"] = {"mesh_size": 0.05, "order": 1}
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(d))
+    assert cli.main(["run", str(f), "--solver", "fem", "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "warning: physics.fracture is true: the FEM ignores fracture" in out
+    assert "warning: physics.gravity = [0, -9.81] m/s^2: the FEM ignores gravity" in out
+    sc = load_scene(f)
+    assert ignored(sc, "dem") == [] and len(ignored(sc, "fem")) == 2
+    assert ignored(scene_from_dict(edit({})), "fem") == []
