@@ -144,6 +144,68 @@ def interface_lines(scene, d):
     return out
 
 
+
+def _part_points(part, s):
+    """Points at arclengths ``s`` (m) along a boundary part from its start (exact on arcs and on
+    straight pieces)."""
+    import shapely
+
+    s = np.asarray(s, dtype=float)
+    if hasattr(part, "r") and hasattr(part, "a0"):  # Arc
+        sgn = 1.0 if part.a1 >= part.a0 else -1.0
+        a = part.a0 + sgn * s / part.r
+        return np.asarray(part.c) + part.r * np.column_stack([np.cos(a), np.sin(a)])
+    line = shapely.LineString(part.sample(2 * part.length))
+    return np.array([line.interpolate(v).coords[0] for v in s])
+
+
+def _junctions(shape, interfaces, d, offset):
+    """Where interface lines end on a boundary part: ``(cuts, generators)`` with ``cuts`` {part
+    name: sorted arclengths of its junctions} and ``generators`` (2J, 2): per junction the two
+    points where the part's inward offset line (``offset``, m) crosses the interface line offset
+    by ``+-offset`` (the interface rows of :func:`fitted_lattice`). An interface end counts when it
+    lies within ``d / 100`` of a part and at least ``d`` from the part's ends (a junction at a
+    corner keeps the corner's generator)."""
+    import shapely
+
+    names = list(shape.parts)
+    cuts, gens = {}, []
+    for line in interfaces:
+        c = np.asarray(line.coords)
+        for cc in (c, c[::-1]):
+            end, nxt = cc[0], cc[1]
+            k, dist = shape.nearest_part(end[None])
+            if dist[0] > 0.01 * d:
+                continue
+            name = names[k[0]]
+            part = shape.parts[name]
+            s = float(part.arclength(end[None])[0])
+            if s < d or s > part.length - d:
+                continue
+            # the part's offset line near the junction, and the interface extended past its end
+            # (it stops just inside the domain) before its offset
+            loc = s + np.linspace(-3 * d, 3 * d, 97)
+            loc = loc[(loc >= 0) & (loc <= part.length)]
+            p = _part_points(part, loc)
+            off = shapely.LineString(p - offset * part.outward_normal(p))
+            t = (end - nxt) / np.linalg.norm(end - nxt)
+            ext = shapely.LineString(np.vstack([end + 2 * d * t, cc]))
+            pj = _part_points(part, [s])
+            base = pj[0] - offset * part.outward_normal(pj)[0]
+            pair = []
+            for side in (offset, -offset):
+                hit = shapely.get_parts(off.intersection(ext.offset_curve(side)))
+                hit = [g for g in hit if g.geom_type == "Point"]
+                if not hit:
+                    break
+                pair.append(min((np.asarray(g.coords[0]) for g in hit), key=lambda q: np.linalg.norm(q - base)))
+            if len(pair) == 2:
+                cuts.setdefault(name, []).append(s)
+                gens += pair
+    cuts = {n: np.sort(v) for n, v in cuts.items()}
+    return cuts, (np.array(gens) if gens else np.zeros((0, 2)))
+
+
 def fitted_lattice(shape, kind: str, d: float, interfaces=()) -> Packing:
     """A hex or square lattice of spacing ``d`` inside, a boundary-fitted surface layer (issue 12,
     cause (c): the staircase of a lattice on a curved or slanted edge).
@@ -159,8 +221,13 @@ def fitted_lattice(shape, kind: str, d: float, interfaces=()) -> Packing:
     random packings, :func:`dem.packing_random.voronoi_packing`): deep inside they are the
     lattice's own cells, and the surface cells follow the true boundary. ``interfaces``
     (:func:`interface_lines`: region boundaries inside the domain) get a row on each side, half a
-    row off, so that the cells' faces lie on the material interface. ``kind`` of the
-    result: ``"hex-fitted"`` or ``"square-fitted"`` (``surface()`` = the clipped cells)."""
+    row off, so that the cells' faces lie on the material interface. Where an interface meets a
+    boundary part (a junction, :func:`_junctions`) the part's row is split there and sampled piece
+    by piece, and the junction gets two generators, where the part's offset line crosses the
+    interface's two offset rows (as at a corner of two parts): the surface row then has no
+    generator between the two interface rows, whose cell would straddle both materials (inclusion
+    at R/d = 10: one at r = 1.0009 R on each symmetry edge). ``kind`` of the result:
+    ``"hex-fitted"`` or ``"square-fitted"`` (``surface()`` = the clipped cells)."""
     import shapely
     from scipy.spatial import cKDTree
 
@@ -175,16 +242,31 @@ def fitted_lattice(shape, kind: str, d: float, interfaces=()) -> Packing:
     boundary = poly.boundary
     shapely.prepare(boundary)
     half_row = (math.sqrt(3) / 4 if kind == "hex" else 0.5) * d
+    cuts, junction = _junctions(shape, interfaces, d, half_row)
     layer, ends, end_n = [], [], []
     for names in shape.loop_parts():
         for name in names:
             part = shape.parts[name]
-            m = max(1, int(round(part.length / d)))
-            pts = part.sample(part.length / m * (1 + 1e-9))
-            nrm = -part.outward_normal(pts)
-            layer.append(pts[1:-1] + half_row * nrm[1:-1])
-            ends += [pts[0], pts[-1]]
-            end_n += [nrm[0], nrm[-1]]
+            if name not in cuts:
+                m = max(1, int(round(part.length / d)))
+                pts = part.sample(part.length / m * (1 + 1e-9))
+                nrm = -part.outward_normal(pts)
+                layer.append(pts[1:-1] + half_row * nrm[1:-1])
+                ends += [pts[0], pts[-1]]
+                end_n += [nrm[0], nrm[-1]]
+                continue
+            # split at its junctions with interfaces: each piece sampled on its own, its ends at
+            # a junction get no generator here (the interface's two junction generators stand there)
+            s = np.concatenate([[0.0], cuts[name], [part.length]])
+            for a, b in zip(s[:-1], s[1:]):
+                m = max(1, int(round((b - a) / d)))
+                pts = _part_points(part, a + (b - a) * np.arange(m + 1) / m)
+                nrm = -part.outward_normal(pts)
+                layer.append(pts[1:-1] + half_row * nrm[1:-1])
+                for k, at in ((0, a), (-1, b)):
+                    if at in (0.0, part.length):
+                        ends.append(pts[k])
+                        end_n.append(nrm[k])
     # part ends: where two parts meet (or a closed part meets itself), one generator on the
     # intersection of the two offset lines, so that the layer is mirror-symmetric about a corner
     ends, end_n = np.array(ends), np.array(end_n)
@@ -208,6 +290,8 @@ def fitted_lattice(shape, kind: str, d: float, interfaces=()) -> Packing:
         if len(rows):
             rows = rows[cKDTree(layer).query(rows, k=1)[0] > 0.6 * d]
             layer = np.vstack([layer, rows])
+    if len(junction):
+        layer = np.vstack([layer, junction])
     lat, _, _ = _lattice_points(kind, shape.bbox, d)
     keep = shapely.contains_xy(poly, lat[:, 0], lat[:, 1])
     lat = lat[keep]
