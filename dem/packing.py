@@ -112,16 +112,17 @@ def periodic_lattice(kind: str, width: float, height: float, d: float) -> Packin
     return p
 
 
-def _row_along(line, d, offset):
-    """Generators on both sides of a polyline (shapely LineString): ``m = round(L/d)`` intervals
-    equally spaced in arclength, both ends included, each point moved by ``+-offset`` along the
-    line's normal there."""
+def _row_along(line, d, offset, s0=0.0, s1=0.0):
+    """Generators on both sides of a polyline (shapely LineString): ``m = round(L'/d)`` intervals
+    equally spaced in arclength over ``[s0, L - s1]`` (``L' = L - s0 - s1``), both ends included,
+    each point moved by ``+-offset`` along the line's normal there."""
     L = line.length
-    m = max(1, int(round(L / d)))
-    pts = np.array([line.interpolate(k * L / m).coords[0] for k in range(m + 1)])
+    m = max(1, int(round((L - s0 - s1) / d)))
+    at = [s0 + k * (L - s0 - s1) / m for k in range(m + 1)]
+    pts = np.array([line.interpolate(s).coords[0] for s in at])
     eps = 1e-6 * d
-    ahead = np.array([line.interpolate(min(L, k * L / m + eps)).coords[0] for k in range(m + 1)])
-    behind = np.array([line.interpolate(max(0.0, k * L / m - eps)).coords[0] for k in range(m + 1)])
+    ahead = np.array([line.interpolate(min(L, s + eps)).coords[0] for s in at])
+    behind = np.array([line.interpolate(max(0.0, s - eps)).coords[0] for s in at])
     tang = ahead - behind
     tang /= np.linalg.norm(tang, axis=1)[:, None]
     nrm = np.column_stack([-tang[:, 1], tang[:, 0]])
@@ -160,19 +161,23 @@ def _part_points(part, s):
 
 
 def _junctions(shape, interfaces, d, offset):
-    """Where interface lines end on a boundary part: ``(cuts, generators)`` with ``cuts`` {part
-    name: sorted arclengths of its junctions} and ``generators`` (2J, 2): per junction the two
-    points where the part's inward offset line (``offset``, m) crosses the interface line offset
-    by ``+-offset`` (the interface rows of :func:`fitted_lattice`). An interface end counts when it
+    """Where interface lines end on a boundary part (junctions): ``(cuts, starts)``. ``cuts``:
+    {part name: sorted arclengths of its junctions}; ``starts``: per interface line the arclengths
+    ``(s0, s1)`` from its two ends at which its rows of :func:`fitted_lattice` start (0: the end
+    is no junction). At a junction the rows start with a pair mirrored about the interface (their
+    face on it), at the arclength where the first of the two interface rows (``+-offset``, m)
+    crosses the part's inward offset line: the pair's point on the acute side lies on the part's
+    row (as at a corner of two parts), the other one at least as far in. An end counts when it
     lies within ``d / 100`` of a part and at least ``d`` from the part's ends (a junction at a
     corner keeps the corner's generator)."""
     import shapely
 
     names = list(shape.parts)
-    cuts, gens = {}, []
+    cuts, starts = {}, []
     for line in interfaces:
         c = np.asarray(line.coords)
-        for cc in (c, c[::-1]):
+        se = [0.0, 0.0]
+        for e, cc in enumerate((c, c[::-1])):
             end, nxt = cc[0], cc[1]
             k, dist = shape.nearest_part(end[None])
             if dist[0] > 0.01 * d:
@@ -182,28 +187,27 @@ def _junctions(shape, interfaces, d, offset):
             s = float(part.arclength(end[None])[0])
             if s < d or s > part.length - d:
                 continue
-            # the part's offset line near the junction, and the interface extended past its end
-            # (it stops just inside the domain) before its offset
+            # the part's offset line near the junction; the interface (from this end) extended
+            # past its end (it stops just inside the domain) before its offset
             loc = s + np.linspace(-3 * d, 3 * d, 97)
             loc = loc[(loc >= 0) & (loc <= part.length)]
             p = _part_points(part, loc)
             off = shapely.LineString(p - offset * part.outward_normal(p))
             t = (end - nxt) / np.linalg.norm(end - nxt)
-            ext = shapely.LineString(np.vstack([end + 2 * d * t, cc]))
-            pj = _part_points(part, [s])
-            base = pj[0] - offset * part.outward_normal(pj)[0]
-            pair = []
+            ext = 2 * d
+            own = shapely.LineString(np.vstack([end + ext * t, cc]))
+            at = []
             for side in (offset, -offset):
-                hit = shapely.get_parts(off.intersection(ext.offset_curve(side)))
-                hit = [g for g in hit if g.geom_type == "Point"]
-                if not hit:
-                    break
-                pair.append(min((np.asarray(g.coords[0]) for g in hit), key=lambda q: np.linalg.norm(q - base)))
-            if len(pair) == 2:
+                hit = [g for g in shapely.get_parts(off.intersection(own.offset_curve(side)))
+                       if g.geom_type == "Point"]
+                if hit:
+                    at.append(min(own.project(g) for g in hit) - ext)
+            if len(at) == 2 and 0.0 < max(at) < 0.5 * line.length - d:
                 cuts.setdefault(name, []).append(s)
-                gens += pair
+                se[e] = max(at)
+        starts.append(tuple(se))
     cuts = {n: np.sort(v) for n, v in cuts.items()}
-    return cuts, (np.array(gens) if gens else np.zeros((0, 2)))
+    return cuts, starts
 
 
 def fitted_lattice(shape, kind: str, d: float, interfaces=()) -> Packing:
@@ -223,10 +227,10 @@ def fitted_lattice(shape, kind: str, d: float, interfaces=()) -> Packing:
     (:func:`interface_lines`: region boundaries inside the domain) get a row on each side, half a
     row off, so that the cells' faces lie on the material interface. Where an interface meets a
     boundary part (a junction, :func:`_junctions`) the part's row is split there and sampled piece
-    by piece, and the junction gets two generators, where the part's offset line crosses the
-    interface's two offset rows (as at a corner of two parts): the surface row then has no
-    generator between the two interface rows, whose cell would straddle both materials (inclusion
-    at R/d = 10: one at r = 1.0009 R on each symmetry edge). ``kind`` of the result:
+    by piece, and the interface rows start there with a pair mirrored about the interface, the
+    point on the acute side on the part's row (as at a corner of two parts): the surface row then
+    has no generator between the two interface rows, whose cell would straddle both materials
+    (inclusion at R/d = 10: one at r = 1.0009 R on each symmetry edge). ``kind`` of the result:
     ``"hex-fitted"`` or ``"square-fitted"`` (``surface()`` = the clipped cells)."""
     import shapely
     from scipy.spatial import cKDTree
@@ -242,7 +246,7 @@ def fitted_lattice(shape, kind: str, d: float, interfaces=()) -> Packing:
     boundary = poly.boundary
     shapely.prepare(boundary)
     half_row = (math.sqrt(3) / 4 if kind == "hex" else 0.5) * d
-    cuts, junction = _junctions(shape, interfaces, d, half_row)
+    cuts, starts = _junctions(shape, interfaces, d, half_row)
     layer, ends, end_n = [], [], []
     for names in shape.loop_parts():
         for name in names:
@@ -282,8 +286,19 @@ def fitted_lattice(shape, kind: str, d: float, interfaces=()) -> Packing:
     inside = shapely.contains_xy(poly, layer[:, 0], layer[:, 1])
     inside &= ~shapely.dwithin(boundary, shapely.points(layer), 0.25 * half_row)
     layer = layer[inside]
+    junction = []
     if len(interfaces):  # a row on each side of every material interface (its faces on the interface)
-        rows = np.vstack([_row_along(line, d, half_row) for line in interfaces])
+        rows = []
+        for line, (s0, s1) in zip(interfaces, starts):
+            rw = _row_along(line, d, half_row, s0, s1)
+            # a junction's pair (the row's end there) stands, whatever the filters below
+            k = len(rw) // 2
+            ends = np.zeros(len(rw), bool)
+            ends[[0, k]] = s0 > 0
+            ends[[k - 1, 2 * k - 1]] = s1 > 0
+            junction.append(rw[ends])
+            rows.append(rw[~ends])
+        rows = np.vstack(rows)
         ok = shapely.contains_xy(poly, rows[:, 0], rows[:, 1])
         ok &= ~shapely.dwithin(boundary, shapely.points(rows), 0.5 * half_row)
         rows = rows[ok]
@@ -291,7 +306,7 @@ def fitted_lattice(shape, kind: str, d: float, interfaces=()) -> Packing:
             rows = rows[cKDTree(layer).query(rows, k=1)[0] > 0.6 * d]
             layer = np.vstack([layer, rows])
     if len(junction):
-        layer = np.vstack([layer, junction])
+        layer = np.vstack([layer] + junction)
     lat, _, _ = _lattice_points(kind, shape.bbox, d)
     keep = shapely.contains_xy(poly, lat[:, 0], lat[:, 1])
     lat = lat[keep]

@@ -30,7 +30,9 @@ tensor error 46 %). Every element with ``|T_i / V_i - I| > CLOSED_RTOL`` gets, b
   (inclusion at R/d = 10: first-layer error 12.4 / 11.3 % -> 4.5 / 6.6 % stiff, 6.6 / 14.1 % ->
   3.8 / 10.9 % soft, the rest at the cells where the interface meets a symmetry edge); cells with
   too few bonds to their own material (:data:`OWN_FIT_MIN`) keep all; the average stress uses
-  every bond (the traction is continuous);
+  every bond (the traction is continuous). Such cells are corrected even when their bonds close
+  them (a straight interface on a fitted lattice): then a piecewise-affine field with continuous
+  displacement and traction is exact (tests/test_dem_surface.py, bimaterial patch test);
 * a **slaved rotation**: the element's rotation increment is the rotation of the same gradient,
   ``(G_yx - G_xy) / 2`` of the last step's increments, instead of the integral of its moment
   (whose balance misses the open faces: a surface element turned under a shear stress). A
@@ -131,7 +133,12 @@ def build_surface(packing, thickness, V, Keff, enabled=True, mat_id=None):
     T, A = closure(packing, thickness)
     Tn = T / V[:, None, None]
     dev = np.abs(Tn - np.eye(2)).max(axis=(1, 2))
-    corr = dev > CLOSED_RTOL
+    mixed = np.zeros(n, bool)
+    same = np.ones(len(packing.bi), bool) if mat_id is None else mat_id[packing.bi] == mat_id[packing.bj]
+    mixed[packing.bi[~same]] = mixed[packing.bj[~same]] = True
+    # closed cells next to a material interface too (a straight one on a fitted lattice): their
+    # own-material fit (below) is what makes a piecewise-affine field exact there
+    corr = (dev > CLOSED_RTOL) | mixed
     clist = np.flatnonzero(corr).astype(np.int32)
     cslot = np.full(n, -1, np.int32)
     cslot[clist] = np.arange(len(clist), dtype=np.int32)
@@ -150,17 +157,13 @@ def build_surface(packing, thickness, V, Keff, enabled=True, mat_id=None):
     tinv = _sym_inv(Te)
     Tg = np.where(weak[:, None, None], Te, Tc)
     own = np.zeros(len(clist), bool)
-    if mat_id is not None and len(clist):
+    if len(clist) and not same.all():
         # elements next to a material interface: their gradient from the bonds to their own
         # material (the displacement kinks at the interface; a bond across it spans both strains)
-        same = mat_id[packing.bi] == mat_id[packing.bj]
-        if not same.all():
-            mixed = np.zeros(n, bool)
-            mixed[packing.bi[~same]] = mixed[packing.bj[~same]] = True
-            To = closure(packing, thickness, bonds=same)[0][clist]
-            eo = np.linalg.eigvalsh(To / V[clist, None, None])[:, 0]
-            own = mixed[clist] & ~weak & (eo >= OWN_FIT_MIN)
-            Tg = np.where(own[:, None, None], To, Tg)
+        To = closure(packing, thickness, bonds=same)[0][clist]
+        eo = np.linalg.eigvalsh(To / V[clist, None, None])[:, 0]
+        own = mixed[clist] & ~weak & (eo >= OWN_FIT_MIN)
+        Tg = np.where(own[:, None, None], To, Tg)
     tg = _sym_inv(Tg)
     surf = Surface(cslot, clist, np.ascontiguousarray(tinv), np.ascontiguousarray(qe[:, None] * ne),
                    np.ascontiguousarray(1.0 / Keff[clist]))

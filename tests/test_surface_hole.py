@@ -87,29 +87,25 @@ def test_hole_checks_fail_with_bonded_hex(far):
     assert not scf_ok(m), (m["scf_dem"], m["scf_fem_centres"], m["scf_kx"], m["scf_fem"])
 
 
-INCLUSION_MISS = {"stiff": "measured in2/in1/out1/out2 1.64/4.54/6.61/1.48 % (own-material gradient fit, the FEM "
-                           "element's own stress): out1 misses, from the two cells where the interface meets a "
-                           "symmetry edge",
-                  "soft": "measured in2/in1/out1/out2 1.32/3.83/10.86/1.52 % (own-material gradient fit, the FEM "
-                          "element's own stress): out1 misses, from the two cells where the interface meets a "
-                          "symmetry edge"}
-
-
-@pytest.mark.parametrize("contrast", [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=INCLUSION_MISS[c]))
-                                      for c in ("stiff", "soft")])
+#: measured, in2/in1/out1/out2: stiff 0.99/1.94/3.36/1.18 %, soft 0.91/1.43/4.73/1.87 % (the fitted
+#: lattice's junctions of the interface with the symmetry edges, :func:`dem.packing.fitted_lattice`;
+#: before them: stiff 1.64/4.54/6.61/1.48 %, soft 1.32/3.83/10.86/1.52 %, the surface row's cell on each
+#: symmetry edge straddling the interface)
+@pytest.mark.parametrize("contrast", ["stiff", "soft"])
 def test_inclusion_interface_layers_fitted_closed(contrast):
+    """Acceptance 5: the whole interface, the elements where it meets the symmetry edges included."""
     m = inclusion(contrast, "hex-fitted", "closed")
     assert min(m[f"{b}.n"] for b in ("in2", "in1", "out1", "out2")) >= 10
     assert bands_ok(m), {b: m[f"{b}.tensor_l2"] for b in ("in2", "in1", "out1", "out2")}
 
 
-#: measured, symmetry-edge elements left out, in2/in1/out1/out2: stiff 1.16/3.93/4.07/0.91 %, soft
-#: 1.03/3.72/4.68/1.23 % (before the own-material fit: stiff 3.86/12.36/9.69/1.94 %, soft
-#: 1.57/6.58/9.83/1.72 %, against the same FEM stress)
+#: measured, symmetry-edge elements left out, in2/in1/out1/out2: stiff 0.83/1.44/3.42/0.85 %, soft
+#: 0.76/1.12/4.55/1.10 % (before the junctions: stiff 1.16/3.93/4.07/0.91 %, soft 1.03/3.72/4.68/1.23 %;
+#: before the own-material fit: stiff 3.86/12.36/9.69/1.94 %, soft 1.57/6.58/9.83/1.72 %, against the
+#: same FEM stress)
 @pytest.mark.parametrize("contrast", ["stiff", "soft"])
 def test_inclusion_interface_layers_off_symmetry_edges_fitted_closed(contrast):
-    """The weaker reading that both contrasts meet: the four bands without the elements on the
-    symmetry edges (there the interface meets the surface row, whose cell straddles it)."""
+    """The same bands without the elements on the symmetry edges (surface layer 0)."""
     m = inclusion(contrast, "hex-fitted", "closed")
     errs = {b: m[f"{b}.off_surface.tensor_l2"] for b in ("in2", "in1", "out1", "out2")}
     assert max(errs.values()) <= ACCEPT, errs
