@@ -514,7 +514,10 @@ register(Case("inclusion", "circular inclusion stiffer / softer than the matrix:
               "the Muskhelishvili closed form", _inclusion, INCLUSION_TOL, dict(tiny=3, quick=20, full=220),
               INCLUSION_TINY_TOL))
 
+# isort: off
 from . import cases_plastic  # noqa: E402, F401  (registers the plastic cases after the elastic ones)
+from . import cases_fracture  # noqa: E402, F401  (and the fracture and contact cases after those)
+# isort: on
 
 if __name__ == "__main__":   # python -m benchmarks.cases NAME [--full|--tiny]
     import json

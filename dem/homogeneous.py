@@ -94,15 +94,18 @@ def hooke_strain(mat, plane, sigma):
     return np.array([exx, eyy, sxy / (2.0 * G)]), szz
 
 
-def first_break(mat, sigma, lam_max, kind="hex", plane="strain", n_cells=6, steps=1200, packing=None, chunk=25,
+def first_break(mat, sigma, lam_max, kind="hex", plane="strain", n_cells=6, steps=500, packing=None, chunk=50,
                 **dem):
     """Drive a periodic cell of ``mat`` (a material with a fracture criterion) along the strain of
     the homogeneous stress path ``lambda * sigma`` (``sigma`` = [sxx, syy, sxy], Pa; lambda from 0
     to ``lam_max`` over ``steps`` steps) until the first bond breaks.
 
     Returns a dict: ``lam`` (the load factor of the step of the first break, from its recorded
-    time), ``stress`` (the macro stress [Sxx, Syy, Sxy, Szz] at that load factor: the last
-    unbroken chunk's, scaled linearly, exact for the elastic path), ``bonds`` (the bonds that broke
+    time: at most ``lam_max / steps`` above the crossing), ``lam_interp`` (``lam`` divided by the
+    break's criterion ratio: the crossing itself, the criteria being homogeneous of degree one in
+    the stress, up to the one-step lag of the element stresses in the pair tensor), ``stress``
+    (the macro stress [Sxx, Syy, Sxy, Szz] at that load factor: the last unbroken chunk's, scaled
+    linearly, exact for the elastic path), ``bonds`` (the bonds that broke
     in that step), ``modes`` and ``values`` (their break records), ``sim``. ``lam`` is None if
     nothing broke."""
     from scene import Physics
@@ -127,9 +130,10 @@ def first_break(mat, sigma, lam_max, kind="hex", plane="strain", n_cells=6, step
         last = (sim.state.t, sim.macro_stress())
     hit = np.flatnonzero(brk[:, BR_T] >= 0.0)
     if not len(hit):
-        return dict(lam=None, stress=None, bonds=hit, modes=None, values=None, sim=sim)
+        return dict(lam=None, lam_interp=None, stress=None, bonds=hit, modes=None, values=None, sim=sim)
     tb = float(brk[hit, BR_T].min())
     first = hit[brk[hit, BR_T] <= tb + 0.5 * sim.dt]
     stress = None if last is None else last[1] * (tb / last[0])
-    return dict(lam=lam_max * tb / T, stress=stress, bonds=first, modes=brk[first, BR_MODE].astype(int),
-                values=brk[first, BR_VAL], sim=sim)
+    lam = lam_max * tb / T
+    return dict(lam=lam, lam_interp=lam / float(brk[first, BR_VAL].max()), stress=stress, bonds=first,
+                modes=brk[first, BR_MODE].astype(int), values=brk[first, BR_VAL], sim=sim)

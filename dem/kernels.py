@@ -75,6 +75,8 @@ from .state import (
     BR_E,
     BR_FRIC,
     BR_MODE,
+    BR_NX,
+    BR_NY,
     BR_SLIP,
     BR_T,
     BR_VAL,
@@ -119,7 +121,7 @@ Params = namedtuple("Params", ["nsteps", "t0", "dt", "shear_scale", "damp_local"
 #: what is computed: lagged / many-body mean-stress scheme, periodic cell, plasticity, plane
 #: stress, energy tracking, whether ``mo.dm`` already holds the next step's volumetric term
 #: (one-thread kernel), and fracture (bonds break, unlinked pairs carry no tension and slip:
-#: :mod:`dem.fracture`; the parallel passes only)
+#: :mod:`dem.fracture`)
 Switches = namedtuple("Switches", ["lagged", "many_body", "periodic", "plastic", "pstress", "track_work",
                                    "dm_ready", "fracture"])
 #: loading programme: times, load factors, macroscopic strains [exx, eyy, exy] at those times,
@@ -127,9 +129,10 @@ Switches = namedtuple("Switches", ["lagged", "many_body", "periodic", "plastic",
 Programme = namedtuple("Programme", ["t", "f", "E", "free_C", "L0"])
 #: per-step values of the element pass: load factor, step, damping, runaway step, lagged scheme,
 #: affine remap (periodic), corrections due (an element yields), diagnostics due, largest
-#: increments due, the affine remap matrix A, gravity
+#: increments due, the affine remap matrix A, gravity, fracture (unlinked pairs leave the
+#: one-thread pass's volumetric scatter)
 Step = namedtuple("Step", ["load", "dt", "damp_local", "damp_visc", "max_step", "lagged", "affine", "corr",
-                           "diag", "incr", "A", "gx", "gy"])
+                           "diag", "incr", "A", "gx", "gy", "frac"])
 
 
 
@@ -148,8 +151,8 @@ def _rel_du(k, adj_nb, kin, uxi, uyi, adj_o, dH, periodic):
 
 @njit(inline="always")
 def _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, frac, status):
-    """The volumetric term of element i over its bonds (with ``frac``: its linked bonds only;
-    an unlinked pair is a contact, not part of the element's cell)."""
+    """The volumetric term of element i over its bonds (with ``frac``: a pair apart is no part
+    of the element's cell; a touching one is, with the same weight, along its contact normal)."""
     acc = 0.0
     i = np.uint64(i)  # (unsigned indices: no wraparound code, see _pair)
     uxi = kin[i, K_DUX]
@@ -157,7 +160,7 @@ def _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, frac, s
     for ks in range(adj_ptr[i], adj_ptr[i + np.uint64(1)]):
         k = np.uint64(ks)
         b = np.uint64(adj_b[k])
-        if frac and status[b] != LINKED:
+        if frac and status[b] == SEPARATED:
             continue
         _, ux, uy = _rel_du(k, adj_nb, kin, uxi, uyi, adj_o, dH, periodic)
         acc += adj_f[k, AF_W] * adj_f[k, AF_SIGN] * (bf[b, BF_NX] * ux + bf[b, BF_NY] * uy)
@@ -210,7 +213,7 @@ def volumetric(kin, topo, el, dH, periodic, bf, dm, frac, status):
     K_eff,i q_ij S_ij / (V_i r0_ij), zero on the cells their bonds do not close (``el.clist``,
     :mod:`dem.surface`), whose term and slaved rotation :func:`_open_cells` computes from their
     least-squares weights; ``adj_o`` the signed periodic image of the neighbour. With ``frac``
-    only linked bonds count (``status``, :mod:`dem.fracture`)."""
+    pairs apart do not count (``status``, :mod:`dem.fracture`)."""
     adj_ptr = topo.adj_ptr
     adj_b = topo.adj_b
     adj_nb = topo.adj_nb
@@ -287,6 +290,8 @@ def _contact(b, si, sj, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid,
             return s_new, t_new
         broke = True
         brk[b, BR_T] = tnow
+        brk[b, BR_NX] = ex  # (the contact face's normal from now on)
+        brk[b, BR_NY] = ey
         brk[b, BR_VAL] = val
         brk[b, BR_MODE] = 2.0 if s_new < 0.0 else (0.0 if s_new >= abs(t_new) else 1.0)
         e0 = st * (s_new * s_new / k_n + t_new * t_new / k_t) * 0.5
@@ -339,6 +344,19 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
     ex = dx * rinv
     ey = dy * rinv
     dr = r - bst[b, BS_R]
+    if frac and status[b] != LINKED:
+        # an unlinked pair touches across its contact face, whose normal turns with the pair's
+        # mean rotation, not with the line of centres (sliding along a flat face opens no gap):
+        # the normal and the gap increment from the face normal
+        th = 0.5 * (ti + kin[j, K_DTH])
+        cx = brk[b, BR_NX] - th * brk[b, BR_NY]
+        cy = brk[b, BR_NY] + th * brk[b, BR_NX]
+        cn = 1.0 / math.sqrt(cx * cx + cy * cy)
+        ex = cx * cn
+        ey = cy * cn
+        brk[b, BR_NX] = ex
+        brk[b, BR_NY] = ey
+        dr = ex * ux + ey * uy
     # relative shear displacement with both rotations removed
     ds = -ey * ux + ex * uy - ti * bcon[b, BC_QI] - kin[j, K_DTH] * bcon[b, BC_QJ]
     a = bcon[b, BC_A]
@@ -552,9 +570,11 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
     dm = mo.dm
     bst = bs.bst
     bf = bs.bf
+    status = bs.status
     Mi = pl.Mi
     mt = pl.mt
     szz_pl = pl.szz_pl
+    frac = ctl.frac
     load = ctl.load
     dt = ctl.dt
     damp_local = ctl.damp_local
@@ -591,6 +611,8 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
                     for ks in range(adj_ptr[i], adj_mid[i]):
                         k = np.uint64(ks)
                         b = np.uint64(adj_b[k])
+                        if frac and status[b] == SEPARATED:  # (a pair apart is no part of the cells)
+                            continue
                         o = np.uint64(adj_nb[k])
                         px = uxi - kin[o, K_DUX]
                         py = uyi - kin[o, K_DUY]
@@ -818,11 +840,12 @@ def _trial_of(e, ax, ay, axy, acc, tp):
 
 
 @njit(inline="always")
-def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work, plastic, acc, tp, fr):
+def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work, plastic, acc, tp, fr,
+               frac, tnow):
     """The one-thread bond loop, element by element over the bonds it is the i of (``bptr``;
     bonds sorted by i), the i end read once: (internal work, sum of |f|_1, number of yielding
-    elements). ``fr``: the fracture arrays :func:`_pair` takes (unused here: the one-thread
-    driver does not run fracture scenes, see :class:`dem.simulation.Simulation`).
+    elements). ``fr``: the fracture arrays :func:`_pair` takes (``frac``: fracture on, ``tnow`` the
+    time a break records; a plain tuple built outside the parallel region, as ``tp``).
 
     In plastic scenes it also sums each bond's share (q / V) n (x) f of the trial average stress
     (5) into its elements (the i end in registers, the j end into ``acc``) and runs element e's
@@ -842,7 +865,7 @@ def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, b
             b = np.uint64(bs_)
             j = np.uint64(bj[b])
             w, fs, ex, ey, fx, fy = _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm, bst,
-                                          bf, False, np.uint64(e), s_, status, fid, fstr, ftab, brk, 0.0)
+                                          bf, frac, np.uint64(e), s_, status, fid, fstr, ftab, brk, tnow)
             work += w
             fe += fs
             if plastic:
@@ -866,15 +889,18 @@ def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, b
 @njit(parallel=True)
 def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
     """The one-thread driver's bond pass of a step (one parallel region of one iteration).
-    ``flags`` = (gather, full): with ``gather``, first the volumetric gather into ``dm``; then
+    ``flags`` = (gather, full, fracture): with ``gather``, first the volumetric gather into ``dm``; then
     the fused bond loop (:func:`_bond_loop`, with the trial where ``full``), compiled with the
-    switches as constants in the common cases. ``cell`` = (H, dH, shear scale). Returns
+    switches as constants in the common cases. ``cell`` = (H, dH, shear scale, load factor,
+    external forces, fixed DOFs, time of the step). Returns
     (internal work, sum of |f|_1, yielding elements)."""
     gather_dm = flags[0]
     full = flags[1]
+    frac = flags[2]
     H = cell[0]
     dH = cell[1]
     shear_scale = cell[2]
+    tnow = cell[6]
     periodic = sw.periodic
     track_work = sw.track_work
     kin = mo.kin
@@ -902,19 +928,19 @@ def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
     for _c in prange(1):
         if gather_dm:
             for i in range(kin.shape[0]):
-                dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, False, status)
+                dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, frac, status)
         if stable:  # the cells their bonds do not close (dem.surface)
             for c in range(clist.shape[0]):
                 _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c)
-        if periodic or track_work:
+        if periodic or track_work or frac:
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work,
-                                     full, acc, tp, fr)
+                                     full, acc, tp, fr, frac, tnow)
         elif full:
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False, True, acc,
-                                     tp, fr)
+                                     tp, fr, False, tnow)
         else:
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False, False,
-                                     acc, tp, fr)
+                                     acc, tp, fr, False, tnow)
         res[0] = w
         res[1] = fsum
         res[2] = ny
@@ -974,9 +1000,9 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
         if skip_ok and step > 0:  # (before the bonds pass: the bound starts from the bond stresses of now)
             full, smax = _skip_step(armed, smax, umax, tmax, gsum, kap, mat.kmax, bs.bst)
         if serial:
-            flags = (stable and step == 0 and not sw.dm_ready, full)
-            wk, fsum, ny = bonds_serial(flags, sw, (H, dH, par.shear_scale, f_now, loads.fext, loads.fixmask), topo, el,
-                                        mat, mo, dm, bs, pl, acc, marg)
+            flags = (stable and step == 0 and not sw.dm_ready, full, sw.fracture)
+            wk, fsum, ny = bonds_serial(flags, sw, (H, dH, par.shear_scale, f_now, loads.fext, loads.fixmask, t), topo,
+                                        el, mat, mo, dm, bs, pl, acc, marg)
         else:
             if stable:
                 volumetric(mo.kin, topo, el, dH, sw.periodic, bs.bf, dm, sw.fracture, bs.status)
@@ -994,7 +1020,7 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
                     smax = -1.0
         # no element yields: the element pass needs no correction (the trial is the answer)
         ctl = Step(f_now, dt, par.damp_local, par.damp_visc, par.max_step, lag, sw.periodic, sw.plastic and ny > 0,
-                   diag, skip_ok, A, par.gx, par.gy)
+                   diag, skip_ok, A, par.gx, par.gy, sw.fracture)
         if serial:
             r = elements(topo, el, loads, mo, bs, pl, ctl, True, stable, dHn, nxt)
             if stable:  # the next step's term is in nxt: the two arrays swap roles

@@ -16,6 +16,7 @@ import numpy as np
 
 from scene import SceneError
 from scene.mechanics import von_mises
+from scene.support import require
 
 from . import kernels
 from .boundary import build_boundary
@@ -58,6 +59,7 @@ class Simulation:
         "parallel"."""
         if kernel not in ("auto", "serial", "parallel"):
             raise ValueError(f"kernel must be 'auto', 'serial' or 'parallel', got {kernel!r}")
+        require(scene, "dem")  # (what the DEM cannot run: scene.support)
         self.scene = scene
         self.kernel = kernel
         self.packing = packing if packing is not None else make_packing(scene)
@@ -86,14 +88,7 @@ class Simulation:
         # what the scene asks for decides what is computed
         self.plastic = scene.plastic          # plasticity passes only when a material can yield
         self.contacts = scene.physics.fracture  # breaking and contact laws only where bonds can break
-        if self.contacts and self.plastic:
-            raise SceneError("fracture of elastic-plastic materials is not supported yet: the plastic "
-                             "correction of the pair forces does not know unlinked pairs; use physics.fracture = "
-                             "false or physics.plasticity = \"off\"", "physics.fracture")
-        if self.contacts and scene.dem.surface == "closed":
-            raise SceneError("fracture with dem.surface = \"closed\" is not supported yet (a break opens the "
-                             "cells of both elements); use surface = \"bonded\"", "dem.surface")
-        self.gravity = tuple(float(g) for g in getattr(scene.physics, "gravity", (0.0, 0.0)))
+        self.gravity = tuple(float(g) for g in scene.physics.gravity)
         if self.plastic and not self.model.many_body:
             raise SceneError("plasticity needs the many-body model (the pair-wise baseline is elastic)",
                              "dem.model")
@@ -164,10 +159,7 @@ class Simulation:
         m, s = self.model, self.state
         self._good = good = s.copy_into(self._good)  # (into the buffer of the last call: no allocation)
         threads = numba.get_num_threads()
-        # (fracture scenes: the parallel passes, on any thread count; the one-thread driver's
-        # volumetric scatter does not know unlinked pairs)
-        serial = not self.contacts and (self.kernel == "serial"
-                                        or (self.kernel == "auto" and (threads == 1 or self.n < SERIAL_BELOW)))
+        serial = self.kernel == "serial" or (self.kernel == "auto" and (threads == 1 or self.n < SERIAL_BELOW))
         run = kernels.run_steps_serial if serial else kernels.run_steps
         par = kernels.Params(int(nsteps), float(s.t), self.dt, m.shear_scale, self.damp_local, self.damp_visc,
                              self.max_step, float(stop_ratio), *self.gravity)

@@ -7,7 +7,7 @@ module-level constants below (numba freezes globals, so they cost nothing in com
 
 Fracture (:mod:`dem.fracture`) adds to :class:`BondState` the pair state of each bond
 (``status``, (B,) int8: linked / unlinked in contact, sticking or slipping / unlinked apart, the
-codes ``LINKED``, ``STICK``, ``SLIP``, ``SEPARATED``) and its break record ``brk`` (B, 6); both
+codes ``LINKED``, ``STICK``, ``SLIP``, ``SEPARATED``) and its break record ``brk`` (B, 8); both
 are empty in scenes without fracture. Contacts between elements that were never bonded (a broad
 phase) will be a bundle of their own, passed to the drivers as one more argument.
 """
@@ -35,8 +35,10 @@ BF_NX, BF_NY, BF_FX, BF_FY = 0, 1, 2, 3
 # contact that sticks or slips, an unlinked pair apart (carries nothing)
 LINKED, STICK, SLIP, SEPARATED = 0, 1, 2, 3
 # brk[b]: time of breaking (-1: never broke), mode (dem.fracture.MODES), criterion value at
-# breaking, elastic energy released at breaking (J), friction dissipation (J), accumulated slip (m)
-BR_T, BR_MODE, BR_VAL, BR_E, BR_FRIC, BR_SLIP = range(6)
+# breaking, elastic energy released at breaking (J), friction dissipation (J), accumulated slip
+# (m), the normal of the contact face of an unlinked pair (from i to j)
+BR_T, BR_MODE, BR_VAL, BR_E, BR_FRIC, BR_SLIP, BR_NX, BR_NY = range(8)
+BR_COLS = 8
 # the report the kernels write (Simulation.report)
 OUT_T, OUT_RATIO, OUT_EKIN, OUT_WORK, OUT_SXX, OUT_SYY, OUT_SXY, OUT_SZZ = range(8)
 
@@ -67,7 +69,7 @@ class State:
     szz_pl: np.ndarray = None   # (N,) returned sigma_zz of the last yielding step, Pa
     E_free: np.ndarray = None   # (3,) servo strain of the periodic cell's stress-free components
     status: np.ndarray = None   # (B,) int8 pair state (fracture only, else empty): LINKED .. SEPARATED
-    brk: np.ndarray = None      # (B, 6) break record (fracture only, else empty): columns BR_*
+    brk: np.ndarray = None      # (B, 8) break record and contact normal (fracture only, else empty): BR_*
     t: float = 0.0
     step: int = 0
     work: float = 0.0   # internal work done on the bonds, J
@@ -85,8 +87,10 @@ class State:
         bf = z(nb, 4)
         bf[:, 0:2] = p.bond_vectors() / bst[:, :1]
         status = np.ascontiguousarray(model.status0, dtype=np.int8)
-        brk = np.zeros((len(status), 6))
+        brk = np.zeros((len(status), BR_COLS))
         brk[:, BR_T] = -1.0
+        if len(status):  # (pairs that start unlinked touch across the face normal to their bond)
+            brk[:, BR_NX:BR_NY + 1] = bf[:, 0:2]
         return cls(kin, z(n, 4), z(n, 4), z(n, 2), z(n), z(n), bst, bf, model.L0.copy(),
                    z(n), np.ones(n), z(n), z(n), z(n), z(3), status, brk)
 
@@ -154,8 +158,8 @@ class State:
                     meta[key[5:]] = z[key][()]
             for f in fields(cls):
                 if f.name not in z.files and f.name in ("status", "brk"):  # (a checkpoint without fracture)
-                    kw[f.name] = np.zeros((0,) if f.name == "status" else (0, 6), np.int8 if f.name == "status"
-                                          else float)
+                    kw[f.name] = np.zeros((0,) if f.name == "status" else (0, BR_COLS),
+                                          np.int8 if f.name == "status" else float)
                     continue
                 val = z[f.name]
                 kw[f.name] = val.copy() if val.ndim else val[()].item()

@@ -23,6 +23,14 @@ def unsupported(scene, solver: str) -> list[SceneError]:
             out.append(SceneError("a periodic cell is not supported by the FEM solver (it has no periodic "
                                   "boundary conditions or macroscopic strain); run this scene with the DEM "
                                   "(--solver dem)", "geometry.kind"))
+    if solver == "dem" and scene.physics.fracture:
+        if scene.plastic:
+            out.append(SceneError("fracture of elastic-plastic materials is not supported yet (the plastic correction "
+                                  "of the pair forces does not know unlinked pairs); use physics.fracture = false or "
+                                  "physics.plasticity = \"off\"", "physics.fracture"))
+        if scene.dem.surface == "closed":
+            out.append(SceneError("fracture with dem.surface = \"closed\" is not supported yet (a break opens the "
+                                  "cells of both elements); use surface = \"bonded\"", "dem.surface"))
     return out
 
 

@@ -79,7 +79,8 @@ def test_kernels_match_numpy_reference(random_sim):
     loads = sim.bc.loads._replace(fext=np.zeros((sim.n, 2)), fixmask=fixmask)
     mo = Motion(kin, vel, st, f, s.m_prev.copy(), dm.copy(), s.H_prev, s.E_free, np.zeros(8))
     ctl = K.Step(load=0.0, dt=sim.dt, damp_local=0.0, damp_visc=0.0, max_step=1.0, lagged=False, affine=False,
-                 corr=False, diag=True, incr=False, A=np.zeros((2, 2)), gx=0.0, gy=0.0)
+                 corr=False, diag=True, incr=False, A=np.zeros((2, 2)), gx=0.0, gy=0.0,
+                 frac=False)
     _, _, pl = s.bundles(np.zeros(8))
     K.elements(m.topo, m.elem, loads, mo, BondState(s.bst, bf, s.status, s.brk), pl, ctl, False, False,
                np.zeros((2, 2)), np.zeros(0))
