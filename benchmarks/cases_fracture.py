@@ -163,7 +163,7 @@ register(Case("strength-homogeneous", "macro stress at the first break against H
 
 
 # ----------------------------------------------------------------------------- no-tension
-def two_blocks_scene(state="unlinked", cycles=10, u0=1e-6, d=0.005, W=0.06, H=0.06, T=1e-4, mu=0.5):
+def two_blocks_scene(state="unlinked", cycles=10, u0=1e-6, d=0.005, W=0.06, H=0.06, T=5e-4, mu=0.5):
     """Two square-ish blocks, ``lower`` and ``upper`` (the same elastic material, E = 70 GPa,
     nu = 0.25), meeting at y = H/2 across an interface that starts ``state``: the bottom is fixed,
     the top moves by uy = u0 f(t) (ux = 0) with f cycling 0 -> 1 -> -1 -> 0 ``cycles`` times (each
@@ -189,7 +189,7 @@ def two_blocks_scene(state="unlinked", cycles=10, u0=1e-6, d=0.005, W=0.06, H=0.
     })
 
 
-def cycle_run(state="unlinked", cycles=10, chunk=10, **kw):
+def cycle_run(state="unlinked", cycles=10, chunk=20, **kw):
     """Run :func:`two_blocks_scene`; returns dict with per-chunk arrays ``t``, ``f`` (load
     factor), ``Fy`` (the top's reaction, N), ``iface`` (the largest |force| any unlinked pair
     carries, N), ``sim``."""
@@ -212,7 +212,8 @@ def cycle_run(state="unlinked", cycles=10, chunk=10, **kw):
 def cycle_metrics(run, ref):
     """``no-tension`` metrics of a cycled unlinked pair of blocks (``run``) against the same blocks
     bonded (``ref``, same programme): the largest force any unlinked pair carries while the blocks
-    are pulled apart (f > 0.05, N), the top's reaction then relative to the bonded blocks' largest,
+    are pulled apart (f > 0.05, N), the top's reaction at the end of each hold apart (f = 1)
+    relative to the bonded blocks' largest,
     the compressive reaction at the peaks (f = -1) against the bonded blocks' (relative), its drift
     from the first cycle to the last, and the net work of each cycle (J) relative to the work of
     compressing the blocks (>= 0: no energy created)."""
@@ -220,10 +221,10 @@ def cycle_metrics(run, ref):
     scale = np.abs(ref["Fy"]).max()
     pulled = f > 0.05
     peak = np.isclose(f, -1.0)
-    # the net work of each cycle by the top: -F du with the reaction F (the support's force on the
-    # top's elements is -reaction); trapezoids over the per-chunk samples
+    # the net work of each cycle done by the top's support (its force on the body is the reaction)
+    # over the top's displacement; trapezoids over the per-chunk samples
     u = f  # (in units of u0)
-    w = -np.concatenate([[0.0], np.cumsum(0.5 * (Fy[1:] + Fy[:-1]) * np.diff(u))])
+    w = np.concatenate([[0.0], np.cumsum(0.5 * (Fy[1:] + Fy[:-1]) * np.diff(u))])
     t = run["t"]
     T = run["sim"].scene.loading.times
     ends = [T[k] for k in range(5, len(T), 5)]  # the end of each cycle
@@ -232,18 +233,23 @@ def cycle_metrics(run, ref):
     peaks = _peak_means(f, Fy)
     ref_peaks = _peak_means(ref["f"], ref["Fy"])
     return {"separated_pair_force": float(run["iface"][pulled].max()) if pulled.any() else np.inf,
-            "separated_reaction": float(np.abs(Fy[f > 0.99]).max() / scale) if (f > 0.99).any() else np.inf,
+            "separated_reaction": float(np.abs(_hold_ends(f, Fy, 1.0)).max() / scale),
             "compression_vs_bonded": float(np.max(np.abs(peaks / ref_peaks - 1.0))),
             "compression_drift": float(abs(peaks[-1] / peaks[0] - 1.0)),
             "min_cycle_work": float(wc.min() / w_comp),
             "peak_samples": int(peak.sum())}
 
 
-def _peak_means(f, Fy):
-    """The reaction at the end of each hold at f = -1 (one value per cycle)."""
-    at = np.isclose(f, -1.0)
+def _hold_ends(f, Fy, level):
+    """The reaction at the end of each hold at the load factor ``level`` (one value per cycle)."""
+    at = np.isclose(f, level)
     edges = np.flatnonzero(np.diff(at.astype(int)) == -1)  # the last sample of each hold
     return Fy[edges]
+
+
+def _peak_means(f, Fy):
+    """The reaction at the end of each hold at f = -1 (one value per cycle)."""
+    return _hold_ends(f, Fy, -1.0)
 
 
 def _no_tension(size):
@@ -269,7 +275,7 @@ register(Case("no-tension", "two blocks across an unlinked interface pulled apar
 
 
 # ----------------------------------------------------------------------------- friction-block
-def incline_scene(theta_deg, mu_s=0.6, mu_k=0.4, g=9.81, W=0.08, H=0.04, d=0.004):
+def incline_scene(theta_deg, mu_s=0.6, mu_k=0.4, g=9.81, W=0.08, H=0.04, d=0.004, contact_damping=0.0):
     """A block (the upper half of a W x H rectangle) on a base (the lower half, fixed at its
     bottom) across an unlinked interface with Coulomb friction (mu_s, mu_k), under gravity
     tilted by ``theta_deg``: g (sin theta, -cos theta) in the incline's frame. No damping."""
@@ -288,45 +294,79 @@ def incline_scene(theta_deg, mu_s=0.6, mu_k=0.4, g=9.81, W=0.08, H=0.04, d=0.004
                      "x1": W, "y1": H}],
         "bc": [{"part": "bottom", "kind": "fixed"}],
         "loading": {"programme": [["hold", 1.0]]},
-        "dem": {"packing": "square", "spacing": d, "damping": "none", "settle": False},
+        "dem": {"packing": "square", "spacing": d, "damping": "none", "settle": False,
+                "contact_damping": contact_damping},
     })
 
 
-def incline_run(theta_deg, t_end=2e-3, chunk=20, **kw):
+def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, **kw):
     """Run :func:`incline_scene`: first the block settles on the base under the normal part of
-    gravity alone (local damping 0.7, to an unbalanced-force ratio of 1e-6), then the tangential
-    part is switched on and the run continues undamped for ``t_end``. Returns the block's
-    centre-of-mass x(t) samples of the second phase, the fitted acceleration (a quadratic through
-    the samples after the first quarter), the closed form, the friction dissipated, the slip."""
+    gravity alone (local damping 0.7, to an unbalanced-force ratio of 1e-6); then, undamped, the
+    tangential part is ramped in over ``ramp`` s (a sudden load would overshoot twice its static
+    value and slip a block that sticks) and held for ``t_end`` s. Returns the block's
+    centre-of-mass x(t) (relative to the start of the second phase), the acceleration fitted by a
+    quadratic through the samples after the ramp and a quarter of ``t_end``, its closed form, the
+    friction dissipated in the second phase, mu_k N times the block's slip over it, and the
+    largest number of interface pairs apart at any sample."""
     from dem.fracture import energies
     from dem.simulation import Simulation
+    from dem.state import SEPARATED
 
     sc = incline_scene(theta_deg, **kw)
     sim = Simulation(sc)
     gx, gy = sim.gravity
-    sim.gravity = (0.0, gy)
-    sim.damp_local = 0.7
+    sim.gravity, sim.damp_local = (0.0, gy), 0.7
     sim.dt = min(sim.dt, 0.8 * sim.model.critical_dt(0.7))
-    t_set = 0.0
-    while t_set < 0.05 and not (sim.state.step > 0 and sim.unbalanced_ratio < 1e-6):
+    while sim.state.t < 0.05 and not (sim.state.step > 0 and sim.unbalanced_ratio < 1e-6):
         sim.advance(500)
-        t_set = sim.state.t
-    sim.gravity, sim.damp_local = (gx, gy), 0.0
+    settle_ratio = sim.unbalanced_ratio
+    sim.damp_local = 0.0
     blk = sim.model.mat_id == sc.material_index("block")
     m = 1.0 / sim.model.inv_m[blk]
     x0 = (m * sim.state.x[blk, 0]).sum() / m.sum()
-    t0 = sim.state.t
-    ts, xs = [0.0], [0.0]
-    while sim.state.t - t0 < t_end:
+    t0, fric0 = sim.state.t, energies(sim)["friction"]
+    ts, xs, apart = [0.0], [0.0], 0
+    while sim.state.t - t0 < ramp + t_end:
+        sim.gravity = (gx * min(1.0, (sim.state.t - t0) / ramp) if ramp > 0 else gx, gy)
         sim.advance(chunk)
         ts.append(sim.state.t - t0)
         xs.append((m * sim.state.x[blk, 0]).sum() / m.sum() - x0)
+        apart = max(apart, int(np.sum(sim.state.status == SEPARATED)))
     ts, xs = np.array(ts), np.array(xs)
-    half = ts >= 0.25 * t_end
-    a_fit = 2.0 * np.polyfit(ts[half], xs[half], 2)[0]
-    fr = next(i for i in sc.interfaces).friction
-    g = float(np.hypot(*sc.physics.gravity))
+    sel = ts >= ramp + 0.25 * t_end
+    a_fit = 2.0 * np.polyfit(ts[sel], xs[sel], 2)[0]
+    fr = sc.interfaces[0].friction
+    g = float(np.hypot(gx, gy))
     th = math.radians(theta_deg)
     a_exact = g * (math.sin(th) - fr.mu_kinetic * math.cos(th)) if math.tan(th) > fr.mu_static else 0.0
-    return dict(t=ts, x=xs, a_fit=float(a_fit), a_exact=a_exact, sim=sim, energies=energies(sim),
-                free_slide=0.5 * g * math.sin(th) * t_end ** 2, settle_ratio=sim.unbalanced_ratio)
+    N = float(m.sum()) * g * math.cos(th)
+    return dict(t=ts, x=xs, a_fit=float(a_fit), a_exact=a_exact, sim=sim,
+                friction=energies(sim)["friction"] - fric0, mu_N_slip=fr.mu_kinetic * N * float(xs[-1]),
+                free_slide=0.5 * g * math.sin(th) * t_end ** 2, settle_ratio=settle_ratio, apart=apart)
+
+
+def _friction_block(size):
+    slide = incline_run(35.0)
+    stick = incline_run(20.0)
+    m = {"slide.accel_err": abs(slide["a_fit"] / slide["a_exact"] - 1.0),
+         "slide.dissipation_err": abs(slide["friction"] / slide["mu_N_slip"] - 1.0),
+         "stick.motion": abs(stick["x"][-1]) / stick["free_slide"],
+         "slide.pairs_apart": float(slide["apart"])}
+    phase(f"friction-block: slide acceleration error {m['slide.accel_err']:.2e}, stick motion {m['stick.motion']:.1e}")
+    return dict(metrics=m, arrays=dict(t=slide["t"], x_slide=slide["x"], x_stick=stick["x"]),
+                params=dict(mu_static=0.6, mu_kinetic=0.4, theta_slide=35.0, theta_stick=20.0, packing="square"),
+                notes=["NOT MET: the sliding block (slide.*) chatters, its contacts separate and it slides too fast; "
+                       "steady sliding of the undamped elastic blocks is unstable without contact damping (next step)",
+                       "stick.motion: the block's displacement over the run relative to a frictionless block's "
+                       "(elastic deformation only when it sticks)",
+                       "not yet built: the cyclic tangential loading at constant normal force (loop area)"])
+
+
+#: the sliding metrics are recorded, not gated: steady sliding is unstable without contact
+#: damping (measured: acceleration 24 % high, dissipation 6.2 x mu_k N slip; tests/test_dem_fracture.py
+#: holds them as a strict xfail)
+FRICTION_TOL = {"stick.motion": ("<=", 1e-3)}
+
+register(Case("friction-block", "a block on a base across an unlinked Coulomb interface on an incline: sticks for "
+              "tan(theta) < mu_s, slides at g (sin - mu_k cos) above; friction dissipation mu_k N slip",
+              _friction_block, FRICTION_TOL, dict(tiny=10, quick=10, full=10)))

@@ -30,16 +30,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from .state import BR_E, BR_FRIC, BR_MODE, BR_SLIP, BR_T, BR_VAL, LINKED, SEPARATED
+from .state import BR_DAMP, BR_E, BR_FRIC, BR_MODE, BR_SLIP, BR_T, BR_VAL, LINKED, SEPARATED
 
 MODES = ("tension", "shear", "compression-shear")
 
 
-def bond_tables(scene, packing, mat_id):
+def bond_tables(scene, packing, mat_id, mass, k_n, St):
     """(fid, fstr, ftab, status0) for ``dem.model.Model``: each bond's row of ``ftab`` (one row
-    per pair of materials that occurs), its strength factor (Weibull scatter of the pair's
-    fracture data, else 1), the rows [criterion code (-1: the pair never breaks), its four
-    parameters, mu_s, mu_k, 0] and the initial pair states (``SEPARATED`` across an interface
+    per pair of materials that occurs); per bond its strength factor (Weibull scatter of the
+    pair's fracture data, else 1) and the factor 2 sqrt(k_n m* / S_t) of its contact's critical
+    damping (``k_n`` the pair's stiffness, Pa/m, m* the reduced mass, S_t the face area); the
+    rows [criterion code (-1: the pair never breaks), its four parameters, mu_s, mu_k, contact
+    damping / dt (0 here)] and the initial pair states (``SEPARATED`` across an interface
     that starts unlinked: such pairs touch when the pair law puts them in compression)."""
     mi, mj = mat_id[packing.bi], mat_id[packing.bj]
     lo, hi = np.minimum(mi, mj), np.maximum(mi, mj)
@@ -47,7 +49,9 @@ def bond_tables(scene, packing, mat_id):
     key = lo.astype(np.int64) * nm + hi
     pairs, fid = np.unique(key, return_inverse=True)
     ftab = np.zeros((len(pairs), 8))
-    fstr = np.ones(packing.n_bonds, np.float32)
+    fstr = np.ones((packing.n_bonds, 2), np.float32)
+    mi_, mj_ = mass[packing.bi], mass[packing.bj]
+    fstr[:, 1] = 2.0 * np.sqrt(k_n * (mi_ * mj_ / (mi_ + mj_)) / St)
     status0 = np.full(packing.n_bonds, LINKED, np.int8)
     for r, kk in enumerate(pairs):
         a, b = int(kk // nm), int(kk % nm)
@@ -60,7 +64,7 @@ def bond_tables(scene, packing, mat_id):
             ftab[r, 5:7] = fc.mu_static, fc.mu_kinetic
         sel = fid == r
         if fr is not None and fr.weibull is not None:
-            fstr[sel] = fr.weibull.factors(int(sel.sum()))
+            fstr[sel, 0] = fr.weibull.factors(int(sel.sum()))
         if scene.pair_state(a, b) == "unlinked":
             status0[sel] = SEPARATED
     return np.ascontiguousarray(fid, np.int32), fstr, ftab, status0
@@ -128,13 +132,13 @@ def cracks(sim) -> dict:
 
 
 def energies(sim) -> dict:
-    """Fracture energy released and friction dissipated so far (J), and the accumulated slip of
-    all unlinked pairs (m)."""
+    """Fracture energy released, friction and contact damping dissipated so far (J), and the
+    accumulated slip of all unlinked pairs (m)."""
     if not sim.contacts:
-        return dict(fracture=0.0, friction=0.0, slip=0.0)
+        return dict(fracture=0.0, friction=0.0, contact_damping=0.0, slip=0.0)
     brk = sim.state.brk
     return dict(fracture=float(brk[:, BR_E].sum()), friction=float(brk[:, BR_FRIC].sum()),
-                slip=float(brk[:, BR_SLIP].sum()))
+                contact_damping=float(brk[:, BR_DAMP].sum()), slip=float(brk[:, BR_SLIP].sum()))
 
 
 def damage(sim) -> np.ndarray:

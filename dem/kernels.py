@@ -72,6 +72,7 @@ from .state import (
     BF_FY,
     BF_NX,
     BF_NY,
+    BR_DAMP,
     BR_E,
     BR_FRIC,
     BR_MODE,
@@ -256,12 +257,12 @@ def _criterion(ftab, f, sxx, syy, szz, sxy):
 
 
 @njit(inline="always")
-def _contact(b, si, sj, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, tnow):
+def _contact(b, si, sj, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, tnow, dr):
     """Fracture and the contact law of bond b (:mod:`dem.fracture`) after its pair law gave
     (``s_new``, ``t_new``): returns the (sigma, tau) the pair carries this step.
 
     A linked pair breaks when its criterion on the pair stress tensor (23) reaches its strength
-    (``fstr[b]``, the Weibull factor): in the pair's frame (x' = t, y' = n) sigma_y'y' and
+    (``fstr[b, 0]``, the Weibull factor): in the pair's frame (x' = t, y' = n) sigma_y'y' and
     sigma_x'y' are the pair's own sigma and tau, sigma_x'x' and sigma_z'z' the lever rule (23b) of
     the two elements' average stresses ``si``, ``sj`` (rows of ``mo.s``: those of the last element
     pass). The break is recorded in ``brk[b]``. An unlinked pair (also the one that just broke)
@@ -269,7 +270,10 @@ def _contact(b, si, sj, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid,
     the history: it touches again where the pair law says it is back in compression), and a
     tangential stress capped by Coulomb friction, mu_s |sigma| to start slipping, mu_k |sigma|
     while slipping; apart it carries nothing and its tangential history restarts. ``k_n``,
-    ``k_t``: the pair's normal and tangential stiffness (stress per metre)."""
+    ``k_t``: the pair's normal and tangential stiffness (stress per metre). A touching pair's
+    normal motion (``dr`` this step) is damped viscously where the scene asks
+    (``dem.contact_damping`` = zeta: the stress ``zeta/dt * fstr[b, 1] * dr``, never tension),
+    its dissipation recorded in ``brk``."""
     stt = status[b]
     f = fid[b]
     broke = False
@@ -285,7 +289,7 @@ def _contact(b, si, sj, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid,
         ttj = sj[S_XX] * eyy + sj[S_YY] * exx - 2.0 * sj[S_XY] * exy
         stt_ = (tti * qj + ttj * qi) * w
         szz = (si[S_ZZ] * qj + sj[S_ZZ] * qi) * w
-        val = _criterion(ftab, f, stt_, s_new, szz, t_new) / fstr[b]
+        val = _criterion(ftab, f, stt_, s_new, szz, t_new) / fstr[b, 0]
         if val < 1.0:
             return s_new, t_new
         broke = True
@@ -297,6 +301,10 @@ def _contact(b, si, sj, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid,
         e0 = st * (s_new * s_new / k_n + t_new * t_new / k_t) * 0.5
     sc = min(s_new, 0.0)
     tc = 0.0
+    if sc < 0.0 and ftab[f, 7] > 0.0:  # contact damping of the normal motion
+        sd = ftab[f, 7] * fstr[b, 1] * dr
+        sc = min(sc + sd, 0.0)
+        brk[b, BR_DAMP] += st * (sc - min(s_new, 0.0)) * dr
     if sc == 0.0:
         status[b] = SEPARATED
     else:
@@ -378,7 +386,7 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
                 so, sn = min(s_old, 0.0), min(s_new, 0.0)
             work = st * (0.5 * (so + sn) * dr + 0.5 * (t_old + t_new) * ds)
         s_new, t_new = _contact(b, s[i], s[j], bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, s_new, t_new, a,
-                                shear_scale * a, st, status, fid, fstr, ftab, brk, tnow)
+                                shear_scale * a, st, status, fid, fstr, ftab, brk, tnow, dr)
     elif track_work:
         work = st * (0.5 * (s_old + s_new) * dr + 0.5 * (t_old + t_new) * ds)
     bst[b, BS_TAU] = t_new

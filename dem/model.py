@@ -114,8 +114,10 @@ class Model:
     L0: np.ndarray            # (2, 2) periodic cell matrix (identity if not periodic)
     materials: tuple
     fid: np.ndarray = None    # (B,) int32 fracture and friction row of ``ftab`` (fracture only, else empty)
-    fstr: np.ndarray = None   # (B,) float32 strength factor (Weibull scatter; 1 without)
-    ftab: np.ndarray = None   # (F, 8) [criterion code (-1: never breaks), 4 parameters, mu_s, mu_k, 0]
+    fstr: np.ndarray = None   # (B, 2) float32 strength factor (Weibull scatter; 1 without) and the pair's
+                              # critical-damping factor 2 sqrt(k_n m* / S_t) (kg/(s m^2)) of its contact
+    ftab: np.ndarray = None   # (F, 8) [criterion code (-1: never breaks), 4 parameters, mu_s, mu_k,
+                              # contact damping / dt (set by the Simulation before each call)]
     status0: np.ndarray = None  # (B,) int8 initial pair state (LINKED, or SEPARATED on unlinked interfaces)
     topo: Topology = field(default=None, repr=False)     # the kernels' bundles (built in __post_init__)
     elem: Elements = field(default=None, repr=False)
@@ -124,7 +126,7 @@ class Model:
     def __post_init__(self):
         p = self.packing
         if self.fid is None:  # (no fracture: empty tables)
-            self.fid, self.fstr = np.zeros(0, np.int32), np.zeros(0, np.float32)
+            self.fid, self.fstr = np.zeros(0, np.int32), np.zeros((0, 2), np.float32)
             self.ftab, self.status0 = np.zeros((0, 8)), np.zeros(0, np.int8)
         self.topo = Topology(p.bi, p.bj, self.sh, self.bcon, self.adj_ptr, self.adj_b, self.adj_nb, self.adj_f,
                              self.adj_o, self.bond_ptr, self.adj_mid, self.adj_t, self.fid, self.fstr, self.ftab)
@@ -327,6 +329,6 @@ def build_model(scene, packing: Packing) -> Model:
                  V, 1.0 / V, 1.0 / mass, 1.0 / J, c_(hG), c_(cG), c_(Keff), c_(nuzz), float(shear_scale),
                  c_(bcon), c_(sh), adj_ptr, adj_b, adj_nb, bond_ptr, adj_mid, c_(adj_f),
                  c_(adj_o), c_(adj_t), surface, volumetric_amplification(surface, tg, V), periodic, L0, mats,
-                 *(bond_tables(scene, packing, ids) if phys.fracture else ()))
+                 *(bond_tables(scene, packing, ids, mass, ainv, St) if phys.fracture else ()))
     model.tables = model.material_tables(scene.plastic)
     return model

@@ -158,6 +158,8 @@ class Simulation:
             return 0
         m, s = self.model, self.state
         self._good = good = s.copy_into(self._good)  # (into the buffer of the last call: no allocation)
+        if self.contacts:  # contact damping per step (the kernels read zeta / dt; dt may change)
+            m.ftab[:, 7] = self.scene.dem.contact_damping / self.dt
         threads = numba.get_num_threads()
         serial = self.kernel == "serial" or (self.kernel == "auto" and (threads == 1 or self.n < SERIAL_BELOW))
         run = kernels.run_steps_serial if serial else kernels.run_steps

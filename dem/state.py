@@ -7,7 +7,7 @@ module-level constants below (numba freezes globals, so they cost nothing in com
 
 Fracture (:mod:`dem.fracture`) adds to :class:`BondState` the pair state of each bond
 (``status``, (B,) int8: linked / unlinked in contact, sticking or slipping / unlinked apart, the
-codes ``LINKED``, ``STICK``, ``SLIP``, ``SEPARATED``) and its break record ``brk`` (B, 8); both
+codes ``LINKED``, ``STICK``, ``SLIP``, ``SEPARATED``) and its break record ``brk`` (B, 9); both
 are empty in scenes without fracture. Contacts between elements that were never bonded (a broad
 phase) will be a bundle of their own, passed to the drivers as one more argument.
 """
@@ -36,9 +36,10 @@ BF_NX, BF_NY, BF_FX, BF_FY = 0, 1, 2, 3
 LINKED, STICK, SLIP, SEPARATED = 0, 1, 2, 3
 # brk[b]: time of breaking (-1: never broke), mode (dem.fracture.MODES), criterion value at
 # breaking, elastic energy released at breaking (J), friction dissipation (J), accumulated slip
-# (m), the normal of the contact face of an unlinked pair (from i to j)
-BR_T, BR_MODE, BR_VAL, BR_E, BR_FRIC, BR_SLIP, BR_NX, BR_NY = range(8)
-BR_COLS = 8
+# (m), the normal of the contact face of an unlinked pair (from i to j), the dissipation of the
+# contact's normal damping (J)
+BR_T, BR_MODE, BR_VAL, BR_E, BR_FRIC, BR_SLIP, BR_NX, BR_NY, BR_DAMP = range(9)
+BR_COLS = 9
 # the report the kernels write (Simulation.report)
 OUT_T, OUT_RATIO, OUT_EKIN, OUT_WORK, OUT_SXX, OUT_SYY, OUT_SXY, OUT_SZZ = range(8)
 
@@ -69,7 +70,7 @@ class State:
     szz_pl: np.ndarray = None   # (N,) returned sigma_zz of the last yielding step, Pa
     E_free: np.ndarray = None   # (3,) servo strain of the periodic cell's stress-free components
     status: np.ndarray = None   # (B,) int8 pair state (fracture only, else empty): LINKED .. SEPARATED
-    brk: np.ndarray = None      # (B, 8) break record and contact normal (fracture only, else empty): BR_*
+    brk: np.ndarray = None      # (B, 9) break record, contact normal (fracture only, else empty): BR_*
     t: float = 0.0
     step: int = 0
     work: float = 0.0   # internal work done on the bonds, J

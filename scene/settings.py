@@ -41,6 +41,8 @@ class DemSettings:
     model: str = "many-body"       # "many-body" | "pair-wise" (classical baseline, volume term off)
     mean_stress: str = "stable"    # "stable" (same-step volumetric) | "lagged" (the paper's)
     surface: str = "bonded"        # "bonded" (the paper's (5) over bonds) | "closed" (dem.surface, issue 12)
+    contact_damping: float = 0.0   # unlinked pairs in contact: viscous damping of their normal motion, fraction
+                                   # of the pair's critical damping (0 to 1; fracture scenes)
     shear_ratio: float = -1.0      # pair-wise only: ks/kn (< 0: from nu via the hex formula)
     dt: float = 0.0                # s; 0: automatic (dt_safety * critical step)
     dt_safety: float = 0.8         # fraction of the critical step (which accounts for local damping)
@@ -80,6 +82,7 @@ _RULES = {
     "model": dict(choices={"many-body", "pair-wise"}),
     "mean_stress": dict(choices={"stable", "lagged"}),
     "surface": dict(choices={"bonded", "closed"}),
+    "contact_damping": dict(lo=0.0, lo_open=False, hi=1.0, hi_open=False),
     "shear_ratio": dict(),
     "dt": dict(lo=0.0, lo_open=False),
     "dt_safety": dict(lo=0.0, hi=2.0, hi_open=False),

@@ -64,3 +64,94 @@ def test_strength_check_fails_on_a_wrong_strength():
     errs, _ = strength_errors("hex", spec, "tension", n_dirs=2)
     assert np.all(np.abs(errs) <= 0.01)
     assert np.all(np.abs((1.0 + errs) / 1.03 - 1.0) > 0.01)
+
+
+def test_crack_files_hold_every_broken_bond_as_its_contact_face(tmp_path):
+    """The crack VTU has one line cell per broken bond: centred on the contact point, normal to
+    the bond, as long as the face; the CSV log lists the same bonds in order of breaking."""
+    import meshio
+
+    from dem.fracture import cracks
+    from dem.homogeneous import first_break
+    from dem.output import write_crack_csv, write_cracks_vtu
+    from scene import material
+
+    fr = make_fracture(CRITERIA["hmh"], "f")
+    mat = material("m", rho=2500.0, E=70e9, nu=0.25, fracture=fr)
+    r = first_break(mat, np.array([1.0, 0.0, 0.0]), 60e6, kind="hex", plane="stress")
+    sim = r["sim"]
+    c = cracks(sim)
+    assert len(c["bond"]) >= 1 and set(r["bonds"]) <= set(c["bond"])
+    write_cracks_vtu(tmp_path / "c.vtu", sim)
+    mesh = meshio.read(tmp_path / "c.vtu")
+    lines = mesh.cells_dict["line"]
+    assert len(lines) == len(c["bond"])
+    a, b = mesh.points[lines[:, 0], :2], mesh.points[lines[:, 1], :2]
+    assert np.allclose(0.5 * (a + b), np.column_stack([c["x"], c["y"]]), atol=1e-12)
+    seg = b - a
+    assert np.allclose(np.linalg.norm(seg, axis=1), sim.packing.S[c["bond"]], rtol=1e-12)
+    assert np.allclose(seg[:, 0] * c["nx"] + seg[:, 1] * c["ny"], 0.0, atol=1e-12)  # the face is normal to n
+    assert np.allclose(mesh.cell_data["time"][0], c["time"])
+    write_crack_csv(tmp_path / "c.csv", sim)
+    rows = (tmp_path / "c.csv").read_text().splitlines()
+    assert rows[0].startswith("bond,time,x,y") and len(rows) == len(c["bond"]) + 1
+    assert [int(x.split(",")[0]) for x in rows[1:]] == list(c["bond"])
+    # uniaxial tension along x on a hex lattice, HMH: every pair sees the same tensor, so every bond
+    # breaks in the same step; along x in tension (sigma = s), at 60 degrees in shear (|tau| =
+    # 0.43 s > sigma = 0.25 s)
+    nx = np.abs(sim.state.brk[r["bonds"], 6])
+    assert len(r["bonds"]) == sim.packing.n_bonds
+    assert np.all(r["modes"][nx > 0.99] == 0) and np.all(r["modes"][nx < 0.6] == 1)
+
+
+@pytest.fixture(scope="module")
+def cycled():
+    from benchmarks.cases_fracture import cycle_run
+
+    return cycle_run("unlinked", 3), cycle_run("linked", 3)
+
+
+def test_no_tension_across_an_unlinked_interface(cycled):
+    """Acceptance 6: pulled apart, every unlinked pair carries exactly zero force and the top's
+    reaction vanishes; pushed back, the blocks are as stiff as bonded ones (within 1 %: the rest
+    is frictional slip, 1.5e-4 with mu = 10); the cycles repeat and create no energy."""
+    from benchmarks.cases_fracture import cycle_metrics
+
+    m = cycle_metrics(*cycled)
+    assert m["separated_pair_force"] == 0.0
+    assert m["separated_reaction"] <= 1e-6
+    assert m["compression_vs_bonded"] <= 0.01
+    assert m["compression_drift"] <= 0.01
+    assert 0.0 < m["min_cycle_work"] < 10.0
+
+
+def test_no_tension_check_fails_on_a_bond_that_carries_tension(cycled):
+    """The check can fail: the bonded blocks, read as if their interface were unlinked, carry
+    the full tension at f = 1."""
+    from benchmarks.cases_fracture import _hold_ends
+
+    run, ref = cycled
+    assert np.abs(_hold_ends(ref["f"], ref["Fy"], 1.0)).min() > 0.9 * np.abs(ref["Fy"]).max()
+
+
+def test_block_on_an_incline_sticks_below_the_static_friction_angle():
+    """Acceptance 5 (stick): tan(20 deg) = 0.36 < mu_s = 0.6 with the tangential gravity ramped in:
+    the block moves only elastically (< 1e-3 of a frictionless block's slide)."""
+    from benchmarks.cases_fracture import incline_run
+
+    r = incline_run(20.0)
+    assert abs(r["x"][-1]) <= 1e-3 * r["free_slide"]
+    assert r["apart"] == 0
+
+
+@pytest.mark.xfail(strict=True, reason="measured: the sliding block's contacts chatter and separate (all 21 apart at "
+                   "times), acceleration 24 % above g (sin - mu_k cos), friction dissipation 6.2 x mu_k N slip; "
+                   "steady frictional sliding of the undamped elastic blocks is unstable here (no contact damping yet)")
+def test_block_on_an_incline_slides_at_the_closed_form_acceleration():
+    """Acceptance 5 (slide): tan(35 deg) > mu_s: a = g (sin - mu_k cos) within 1 %, the friction
+    dissipation mu_k N times the slip within 1 %."""
+    from benchmarks.cases_fracture import incline_run
+
+    r = incline_run(35.0)
+    assert abs(r["a_fit"] / r["a_exact"] - 1.0) <= 0.01
+    assert abs(r["friction"] / r["mu_N_slip"] - 1.0) <= 0.01
