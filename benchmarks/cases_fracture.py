@@ -356,15 +356,15 @@ def _friction_block(size):
     return dict(metrics=m, arrays=dict(t=slide["t"], x_slide=slide["x"], x_stick=stick["x"]),
                 params=dict(mu_static=0.6, mu_kinetic=0.4, theta_slide=35.0, theta_stick=20.0, packing="square"),
                 notes=["NOT MET: the sliding block (slide.*) chatters, its contacts separate and it slides too fast; "
-                       "steady sliding of the undamped elastic blocks is unstable without contact damping (next step)",
+                       "steady sliding of the undamped elastic blocks is unstable, with or without contact damping",
                        "stick.motion: the block's displacement over the run relative to a frictionless block's "
                        "(elastic deformation only when it sticks)",
                        "not yet built: the cyclic tangential loading at constant normal force (loop area)"])
 
 
-#: the sliding metrics are recorded, not gated: steady sliding is unstable without contact
-#: damping (measured: acceleration 24 % high, dissipation 6.2 x mu_k N slip; tests/test_dem_fracture.py
-#: holds them as a strict xfail)
+#: the sliding metrics are recorded, not gated: steady sliding chatters (measured: acceleration 24 %
+#: high, dissipation 6.2 x mu_k N slip; with dem.contact_damping 0.05 / 0.2 / 0.5: 9.0 / 1.02 / 1.8 %
+#: and 4.2 / 5.7 / 9.2 x; tests/test_dem_fracture.py holds them as a strict xfail)
 FRICTION_TOL = {"stick.motion": ("<=", 1e-3)}
 
 register(Case("friction-block", "a block on a base across an unlinked Coulomb interface on an incline: sticks for "

@@ -146,7 +146,8 @@ def test_block_on_an_incline_sticks_below_the_static_friction_angle():
 
 @pytest.mark.xfail(strict=True, reason="measured: the sliding block's contacts chatter and separate (all 21 apart at "
                    "times), acceleration 24 % above g (sin - mu_k cos), friction dissipation 6.2 x mu_k N slip; "
-                   "steady frictional sliding of the undamped elastic blocks is unstable here (no contact damping yet)")
+                   "steady frictional sliding of the undamped elastic blocks is unstable here; contact damping "
+                   "0.05 / 0.2 / 0.5 gives 9.0 / 1.02 / 1.8 % and 4.2 / 5.7 / 9.2 x, still chattering")
 def test_block_on_an_incline_slides_at_the_closed_form_acceleration():
     """Acceptance 5 (slide): tan(35 deg) > mu_s: a = g (sin - mu_k cos) within 1 %, the friction
     dissipation mu_k N times the slip within 1 %."""
