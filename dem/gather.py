@@ -70,9 +70,11 @@ def average_stress(i, r, fax, fay, fixm, Vinv, cslot, tinv, qn):
     """Average stress (sxx, syy, sxy) of element i from its gathered sums ``r`` = (Fx, Fy, M,
     Rxx, Ryy, Rxy) of :func:`gather`: (5), ``R / V``, on a closed cell; on a cell that its bonds
     do not close (``cslot[i] >= 0``, :mod:`dem.surface`) the least-squares stress
-    ``sym(T^-1 (R + q_e n_e (x) F_e))`` with F_e the force on its external face: the applied
+    ``T^-1 (R + q_e n_e (x) F_e + n_e (x) g)`` with F_e the force on its external face: the applied
     force (``fax``, ``fay``) on free components and, on prescribed ones (``fixm`` bits 1, 2), the
-    support reaction, so that the face carries minus the bond force sum there."""
+    support reaction, so that the face carries minus the bond force sum there; g = 0 by default
+    (sym of T^-1 (...)), or with :data:`dem.surface.MOMENT_TO_FACE` the g of least norm that makes
+    it symmetric (the moment that the slaved rotation leaves unbalanced)."""
     Fx, Fy, M, rxx, ryy, rxy = r
     c = cslot[i]
     if c < 0:
@@ -89,4 +91,13 @@ def average_stress(i, r, fax, fay, fixm, Vinv, cslot, tinv, qn):
     a = tinv[c, 0]
     b = tinv[c, 1]
     e = tinv[c, 2]
-    return a * Rxx + e * Ryx, e * Rxy + b * Ryy, 0.5 * (a * Rxy + e * Ryy + e * Rxx + b * Ryx)
+    # G = T^-1 R; its antisymmetric part w = G_yx - G_xy (the moment that the slaved rotation
+    # leaves unbalanced) is moved onto the external face: sigma = sym(G) - w C, the symmetric
+    # T^-1 (R + n_e (x) g) of least |g| (tinv[c, 3:6] = C, dem.surface.MOMENT_TO_FACE; C = 0, the
+    # default: sigma = sym(G)); the correction vanishes where G is symmetric
+    gxy = a * Rxy + e * Ryy
+    gyx = e * Rxx + b * Ryx
+    w = gyx - gxy
+    # (the sums in the old order: with C = 0, dem.surface.MOMENT_TO_FACE off, bit-identical to sym(G))
+    return (a * Rxx + e * Ryx - w * tinv[c, 3], e * Rxy + b * Ryy - w * tinv[c, 4],
+            0.5 * (a * Rxy + e * Ryy + e * Rxx + b * Ryx) - w * tinv[c, 5])

@@ -50,7 +50,8 @@ from collections import namedtuple
 import numpy as np
 
 #: the kernels' bundle: per element the row of its correction (-1: none), the corrected
-#: elements, per corrected element the symmetric inverse [xx, yy, xy] of T (1/m^3) and the
+#: elements, per corrected element the symmetric inverse [xx, yy, xy] of T (1/m^3) followed by
+#: the moment-transfer matrix C [xx, yy, xy] (dimensionless, :func:`dem.gather.average_stress`) and the
 #: external face's lever vector q_e n_e and 1/K_eff (the volumetric weights carry K_eff) (m)
 Surface = namedtuple("Surface", ["cslot", "clist", "tinv", "qn", "kinv"])
 
@@ -81,6 +82,18 @@ CLOSED_RTOL = 1e-6
 #: fixed distance from its face and gains from it. 0 (the face only where the bonds alone cannot
 #: fix the stress, SINGULAR) is the choice the suite's figures were measured with.
 QE_SCALE = 0.0
+#: move the moment that the slaved rotation leaves unbalanced onto the external face (research
+#: switch, off): the average stress becomes ``T^-1 (R + n_e (x) g)`` with g the force of least norm
+#: that makes it symmetric, instead of ``sym(T^-1 R)``, so ``T sigma = R + n_e (x) g`` and the rows
+#: of R along the face (the lattice-row sums across the cuts that end in free open cells) are kept.
+#: Measured (tests/test_surface_statics.py, clamped block, closed): interior-row identity 0.5-1.1 %
+#: off -> <= 1.2e-7 (hex) and <= 5.7e-8 (square), rollers and columns unchanged (<= 6.5e-8); but
+#: the patch tests' round-off (tests/test_dem_surface.py, strain 3e-7) rises, hex biaxial plane
+#: stress surface 8.1e-7 -> 1.03e-6 (over their 1e-6), hex uniaxial plane stress 6.6e-7 -> 8.5e-7:
+#: the noise in the antisymmetric part of T^-1 R, discarded by sym(), now enters the stress; and
+#: the supported row's x share moves from 0.589 to 0.670 (hex) / 0.573 to 0.643 (square). Lame and Kirsch
+#: figures not measured with it.
+MOMENT_TO_FACE = False
 #: smallest eigenvalue of T_i / V below which the volumetric gradient also uses the face
 SINGULAR = 0.05
 #: smallest eigenvalue of T_i / V over the bonds to an element's own material for which an
@@ -155,6 +168,14 @@ def build_surface(packing, thickness, V, Keff, enabled=True, mat_id=None):
     qe *= np.where(weak, 1.0, QE_SCALE)
     Te = Tc + (qe * La)[:, None, None] * ne[:, :, None] * ne[:, None, :]
     tinv = _sym_inv(Te)
+    # the moment the slaved rotation leaves unbalanced goes to the external face (see the module
+    # docstring): C = sym(p (x) u), p = Te^-1 n_e, u = (p_y, -p_x) / |p|^2; 0 on closed cells
+    pv = np.einsum("nij,nj->ni", np.linalg.inv(Te), ne) if len(clist) else np.zeros((0, 2))
+    p2 = (pv ** 2).sum(axis=1)
+    u = np.divide(np.column_stack([pv[:, 1], -pv[:, 0]]), p2[:, None], out=np.zeros_like(pv),
+                  where=p2[:, None] > 0)
+    C = np.column_stack([pv[:, 0] * u[:, 0], pv[:, 1] * u[:, 1], 0.5 * (pv[:, 0] * u[:, 1] + pv[:, 1] * u[:, 0])])
+    tinv = np.column_stack([tinv, C if MOMENT_TO_FACE else np.zeros_like(C)])
     Tg = np.where(weak[:, None, None], Te, Tc)
     own = np.zeros(len(clist), bool)
     if len(clist) and not same.all():

@@ -148,7 +148,10 @@ def row_errors(sim, comps=(1,), **kw):
 #: with ``surface = "closed"`` the rotations of open cells are slaved to their neighbourhood
 #: (dem.surface), so their moment is not balanced and ``sym(T^-1 R)`` is not ``T^-1 R``: the rows
 #: whose ends are free open cells (the clamped block) miss by up to 1.1 % (measured at the final
-#: surface commit); the identity holds for rows without such cells (the rollers block)
+#: surface commit; 1.1 % square, 0.7 % hex, all in (T sigma)_yx of the row-end cells, re-measured);
+#: the identity holds for rows without such cells (the rollers block). dem.surface.MOMENT_TO_FACE
+#: makes it exact (test_moment_to_face_makes_clamped_rows_exact) but is off (patch-test round-off);
+#: the supported row's x share is 0.589 (hex) / 0.573 (square) of the reaction, not 1/2
 SLAVED = "measured up to 1.1 %: rows with free open cells at their ends, slaved rotations (dem.surface)"
 CASES = [pytest.param(pk, sf, sup, marks=pytest.mark.xfail(strict=True, reason=SLAVED))
          if (sf, sup) == ("closed", "clamped") else (pk, sf, sup)
@@ -216,3 +219,21 @@ def test_statics_check_fails_on_broken_input(broken):
         err = row_errors(sim, (0, 1), weights="area")[1::2]  # the even rows 2, 4, ...
     print(f"{broken}: errors {np.array2string(err, precision=3)}")
     assert err.min() > 0.01
+
+
+@pytest.mark.parametrize("packing", ["hex", "square"])
+def test_moment_to_face_makes_clamped_rows_exact(packing, monkeypatch):
+    """With :data:`dem.surface.MOMENT_TO_FACE` (off by default) the free open cells at the row
+    ends put the moment that their slaved rotation leaves unbalanced onto their external face
+    (normal along x), so ``T sigma`` keeps R's y row and every interior row of the clamped block
+    gives the reaction to 1e-6 (measured <= 1.2e-7 hex, <= 5.7e-8 square; 0.5-1.1 % without)."""
+    import dem.surface
+
+    monkeypatch.setattr(dem.surface, "MOMENT_TO_FACE", True)
+    sim = Simulation(statics_scene(packing, "closed", "clamped"))
+    sim.run()
+    assert sim.unbalanced_ratio < 1e-8
+    assert np.abs(sim.model.surface.tinv[:, 3:]).max() > 0.1  # the switch took effect
+    err = row_errors(sim, (0, 1))
+    print(f"{packing} closed clamped, moment to face: row errors {np.array2string(err, precision=2)}")
+    assert len(err) >= 7 and err.max() <= TOL
