@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from . import cases as _cases  # noqa: F401  (the elastic and plastic cases register first, whoever imports first)
 from .registry import Case, phase, register
 
 E, NU, RHO = 70e9, 0.25, 2500.0
@@ -265,7 +266,8 @@ def _no_tension(size):
                        "damping 0.7 dissipates, so it is positive; a negative value would be energy created"])
 
 
-NO_TENSION_TOL = {"separated_pair_force": ("<=", 0.0), "separated_reaction": ("<=", 0.02),
+# separated_pair_force in N: measured exactly 0 (a ceiling must scale, so not 0 itself)
+NO_TENSION_TOL = {"separated_pair_force": ("<=", 1e-9), "separated_reaction": ("<=", 1e-6),
                   "compression_vs_bonded": ("<=", 0.01), "compression_drift": ("<=", 0.01),
                   "min_cycle_work": ("in", (0.0, 10.0))}
 

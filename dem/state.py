@@ -76,6 +76,12 @@ class State:
     work: float = 0.0   # internal work done on the bonds, J
     dm_ready: bool = False  # dm already holds the next step's volumetric term (one-thread kernel)
 
+    def __post_init__(self):
+        if self.status is None:  # (a state without fracture: no pair states, no break record)
+            self.status = np.zeros(0, np.int8)
+        if self.brk is None:
+            self.brk = np.zeros((0, BR_COLS))
+
     @classmethod
     def initial(cls, model) -> State:
         p = model.packing
