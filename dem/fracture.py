@@ -59,7 +59,7 @@ def bond_tables(scene, packing, mat_id, mass, k_n, St):
         fc = scene.pair_friction(a, b)
         ftab[r, 0] = -1.0 if fr is None else fr.criterion.code
         if fr is not None:
-            ftab[r, 1:5] = fr.criterion.params
+            ftab[r, 1:5] = fr.criterion.coefficients
         if fc is not None:
             ftab[r, 5:7] = fc.mu_static, fc.mu_kinetic
         sel = fid == r

@@ -232,40 +232,37 @@ def volumetric(kin, topo, el, dH, periodic, bf, dm, frac, status):
 @njit(inline="always")
 def _criterion(ftab, f, sxx, syy, szz, sxy):
     """The fracture criterion ratio (breaks at >= 1) of criterion row ``f`` of ``ftab`` = [code,
-    p0, p1, p2, p3, ...] (codes and parameters of :mod:`scene.fracture`: 0 HMH [sigma_c], 1
-    Drucker-Prager (24) [tensile, compressive], 2 Mohr-Coulomb [cohesion, friction angle (rad),
-    tension cut-off (0: none)]) on the stress (tension positive; szz out of plane)."""
-    code = ftab[f, 0]
-    if code < 1.5:
+    c0, c1, c2, c3, ...] on the stress (tension positive; szz out of plane): codes and the
+    coefficients of ``Criterion.coefficients`` (:mod:`scene.fracture`), no division and no
+    trigonometry: 0 HMH and 1 Drucker-Prager (24) ``c0 s_int + c1 (sxx + syy + szz)``, 2
+    Mohr-Coulomb ``c0 (s1 - s3) + c1 (s1 + s3)``, at least ``c2 s1`` where ``c2 > 0`` (tension
+    cut-off)."""
+    if ftab[f, 0] < 1.5:
         dxy = sxx - syy
         dyz = syy - szz
         dzx = szz - sxx
         sint = math.sqrt(0.5 * (dxy * dxy + dyz * dyz + dzx * dzx) + 3.0 * sxy * sxy)
-        if code < 0.5:
-            return sint / ftab[f, 1]
-        a = ftab[f, 2] / ftab[f, 1]
-        return (0.5 * (a + 1.0) * sint + 0.5 * (a - 1.0) * (sxx + syy + szz)) / ftab[f, 2]
+        return ftab[f, 1] * sint + ftab[f, 2] * (sxx + syy + szz)
     c = 0.5 * (sxx + syy)
     rr = math.sqrt(0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy)
     s1 = max(c + rr, szz)
     s3 = min(c - rr, szz)
-    sp = math.sin(ftab[f, 2])
-    val = (0.5 * (s1 - s3) + 0.5 * (s1 + s3) * sp) / (ftab[f, 1] * math.cos(ftab[f, 2]))
+    val = ftab[f, 1] * (s1 - s3) + ftab[f, 2] * (s1 + s3)
     if ftab[f, 3] > 0.0:
-        val = max(val, s1 / ftab[f, 3])
+        val = max(val, ftab[f, 3] * s1)
     return val
 
 
 @njit(inline="always")
-def _contact(b, si, sj, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, tnow, dr):
+def _contact(b, s, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, tnow, dr):
     """Fracture and the contact law of bond b (:mod:`dem.fracture`) after its pair law gave
     (``s_new``, ``t_new``): returns the (sigma, tau) the pair carries this step.
 
     A linked pair breaks when its criterion on the pair stress tensor (23) reaches its strength
     (``fstr[b, 0]``, the Weibull factor): in the pair's frame (x' = t, y' = n) sigma_y'y' and
     sigma_x'y' are the pair's own sigma and tau, sigma_x'x' and sigma_z'z' the lever rule (23b) of
-    the two elements' average stresses ``si``, ``sj`` (rows of ``mo.s``: those of the last element
-    pass). The break is recorded in ``brk[b]``. An unlinked pair (also the one that just broke)
+    the two elements' average stresses, rows ``i`` and ``j`` of ``s`` (``mo.s``: those of the last
+    element pass). The break is recorded in ``brk[b]``. An unlinked pair (also the one that just broke)
     carries the compressive part of its elastic history only, ``min(sigma, 0)`` (``bst`` keeps
     the history: it touches again where the pair law says it is back in compression), and a
     tangential stress capped by Coulomb friction, mu_s |sigma| to start slipping, mu_k |sigma|
@@ -285,13 +282,15 @@ def _contact(b, si, sj, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid,
         exx = ex * ex
         eyy = ey * ey
         exy = ex * ey
-        tti = si[S_XX] * eyy + si[S_YY] * exx - 2.0 * si[S_XY] * exy
-        ttj = sj[S_XX] * eyy + sj[S_YY] * exx - 2.0 * sj[S_XY] * exy
+        tti = s[i, S_XX] * eyy + s[i, S_YY] * exx - 2.0 * s[i, S_XY] * exy
+        ttj = s[j, S_XX] * eyy + s[j, S_YY] * exx - 2.0 * s[j, S_XY] * exy
         stt_ = (tti * qj + ttj * qi) * w
-        szz = (si[S_ZZ] * qj + sj[S_ZZ] * qi) * w
-        val = _criterion(ftab, f, stt_, s_new, szz, t_new) / fstr[b, 0]
-        if val < 1.0:
+        szz = (s[i, S_ZZ] * qj + s[j, S_ZZ] * qi) * w
+        val = _criterion(ftab, f, stt_, s_new, szz, t_new)
+        fs = fstr[b, 0]
+        if val < fs:  # (no division on the path of the pairs that hold)
             return s_new, t_new
+        val /= fs
         broke = True
         brk[b, BR_T] = tnow
         brk[b, BR_NX] = ex  # (the contact face's normal from now on)
@@ -374,6 +373,8 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
     t_new = t_old + shear_scale * a * ds
     bst[b, BS_R] = r
     bst[b, BS_SIG] = s_new
+    if not frac:
+        bst[b, BS_TAU] = t_new
     st = bcon[b, BC_ST]
     work = 0.0
     if frac:
@@ -385,11 +386,11 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
             if status[b] != LINKED:
                 so, sn = min(s_old, 0.0), min(s_new, 0.0)
             work = st * (0.5 * (so + sn) * dr + 0.5 * (t_old + t_new) * ds)
-        s_new, t_new = _contact(b, s[i], s[j], bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, s_new, t_new, a,
+        s_new, t_new = _contact(b, s, i, j, bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, s_new, t_new, a,
                                 shear_scale * a, st, status, fid, fstr, ftab, brk, tnow, dr)
+        bst[b, BS_TAU] = t_new
     elif track_work:
         work = st * (0.5 * (s_old + s_new) * dr + 0.5 * (t_old + t_new) * ds)
-    bst[b, BS_TAU] = t_new
     bfx = st * (s_new * ex - t_new * ey)
     bfy = st * (s_new * ey + t_new * ex)
     bf[b, BF_NX] = ex
@@ -535,6 +536,31 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
     return bad, ub, ekin, sxx / vi, syy / vi, sxy / vi, szz / vi
 
 
+@njit(inline="always")
+def _scatter_next(i, kin, adj_ptr, adj_mid, adj_b, adj_nb, adj_f, adj_o, bf, dHn, nxt, affine, frac, status):
+    """The one-thread element pass's scatter of the next step's volumetric term of element i's
+    bonds, once per bond at its j end (its i moved earlier): both ends add w n . (du_j - du_i +
+    dH_next s); with ``frac`` (a constant) a pair apart is no part of the cells."""
+    uxi = kin[i, K_DUX]
+    uyi = kin[i, K_DUY]
+    own = 0.0
+    for ks in range(adj_ptr[i], adj_mid[i]):
+        k = np.uint64(ks)
+        b = np.uint64(adj_b[k])
+        if frac and status[b] == SEPARATED:
+            continue
+        o = np.uint64(adj_nb[k])
+        px = uxi - kin[o, K_DUX]
+        py = uyi - kin[o, K_DUY]
+        if affine:  # (periodic; adj_o: the image of the neighbour, here -s)
+            px -= dHn[0, 0] * adj_o[k, 0] + dHn[0, 1] * adj_o[k, 1]
+            py -= dHn[1, 0] * adj_o[k, 0] + dHn[1, 1] * adj_o[k, 1]
+        proj = bf[b, BF_NX] * px + bf[b, BF_NY] * py
+        own += adj_f[k, AF_W] * proj
+        nxt[o] += adj_f[k, AF_WNB] * proj
+    nxt[i] = own  # (its first write this step: later elements add to it)
+
+
 @njit(parallel=True)
 def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
     """Gather forces, moments and the average stress; integrate (leapfrog).
@@ -610,27 +636,13 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
                 vsxx, vsyy, vsxy, vszz = vsxx + r[3], vsyy + r[4], vsxy + r[5], vszz + r[6]
                 if incr:
                     umax, tmax = max(umax, abs(kin[i, K_DUX]) + abs(kin[i, K_DUY])), max(tmax, abs(kin[i, K_DTH]))
-                if stable:
-                    # the next step's volumetric term, once per bond at its j end (its i moved
-                    # earlier): both ends add w n . (du_j - du_i + dH_next s)
-                    uxi = kin[i, K_DUX]
-                    uyi = kin[i, K_DUY]
-                    own = 0.0
-                    for ks in range(adj_ptr[i], adj_mid[i]):
-                        k = np.uint64(ks)
-                        b = np.uint64(adj_b[k])
-                        if frac and status[b] == SEPARATED:  # (a pair apart is no part of the cells)
-                            continue
-                        o = np.uint64(adj_nb[k])
-                        px = uxi - kin[o, K_DUX]
-                        py = uyi - kin[o, K_DUY]
-                        if affine:  # (periodic; adj_o: the image of the neighbour, here -s)
-                            px -= dHn[0, 0] * adj_o[k, 0] + dHn[0, 1] * adj_o[k, 1]
-                            py -= dHn[1, 0] * adj_o[k, 0] + dHn[1, 1] * adj_o[k, 1]
-                        proj = bf[b, BF_NX] * px + bf[b, BF_NY] * py
-                        own += adj_f[k, AF_W] * proj
-                        nxt[o] += adj_f[k, AF_WNB] * proj
-                    nxt[i] = own  # (its first write this step: later elements add to it)
+                if stable:  # (fracture: its own compiled loop, the elastic one is left as it was)
+                    if frac:
+                        _scatter_next(i, kin, adj_ptr, adj_mid, adj_b, adj_nb, adj_f, adj_o, bf, dHn, nxt, affine,
+                                      True, status)
+                    else:
+                        _scatter_next(i, kin, adj_ptr, adj_mid, adj_b, adj_nb, adj_f, adj_o, bf, dHn, nxt, affine,
+                                      False, status)
             res[0] = nbad
             for k, v in enumerate((unbal, ekin, vsxx, vsyy, vsxy, vszz, umax, tmax)):
                 res[k + 1] = v
@@ -940,9 +952,12 @@ def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
         if stable:  # the cells their bonds do not close (dem.surface)
             for c in range(clist.shape[0]):
                 _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c)
-        if periodic or track_work or frac:
+        if periodic or track_work or (frac and full):
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work,
                                      full, acc, tp, fr, frac, tnow)
+        elif frac:  # (the common fracture scene: its own constants, as the elastic one below)
+            w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False, False,
+                                     acc, tp, fr, True, tnow)
         elif full:
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False, True, acc,
                                      tp, fr, False, tnow)

@@ -116,7 +116,7 @@ class Model:
     fid: np.ndarray = None    # (B,) int32 fracture and friction row of ``ftab`` (fracture only, else empty)
     fstr: np.ndarray = None   # (B, 2) float32 strength factor (Weibull scatter; 1 without) and the pair's
                               # critical-damping factor 2 sqrt(k_n m* / S_t) (kg/(s m^2)) of its contact
-    ftab: np.ndarray = None   # (F, 8) [criterion code (-1: never breaks), 4 parameters, mu_s, mu_k,
+    ftab: np.ndarray = None   # (F, 8) [criterion code (-1: never breaks), 4 kernel coefficients, mu_s, mu_k,
                               # contact damping / dt (set by the Simulation before each call)]
     status0: np.ndarray = None  # (B,) int8 initial pair state (LINKED, or SEPARATED on unlinked interfaces)
     topo: Topology = field(default=None, repr=False)     # the kernels' bundles (built in __post_init__)

@@ -3,7 +3,8 @@
 A linked pair of DEM elements breaks when the criterion ratio ``f`` of its pair stress tensor (the
 seed paper's (23)) reaches 1. Stresses are in Pa, tension positive; ``szz`` is the out-of-plane
 stress (plane strain: from the model; plane stress: 0). Each criterion is a frozen dataclass with a
-``code`` and a length-4 float64 ``params`` array that compiled kernels evaluate, a vectorised
+``code``, a length-4 float64 ``params`` array (its values) and the ``coefficients`` that compiled
+kernels evaluate (the same ratio without divisions or trigonometry), a vectorised
 ``value`` (the ratio ``f``), closed-form plane-stress strengths (``strength``) and the load factor
 of a stress state (``load_factor``), which tests and the FEM's failure-initiation prediction use.
 
@@ -81,6 +82,14 @@ class Criterion:
     def params(self) -> np.ndarray:
         raise NotImplementedError
 
+    @property
+    def coefficients(self) -> np.ndarray:
+        """The ratio in the compiled kernels' form, a length-4 float64 array [c0, c1, c2, 0] (no
+        division, no trigonometry per evaluation): codes 0 and 1 (HMH, Drucker-Prager)
+        ``f = c0 s_int + c1 (sxx + syy + szz)``; code 2 (Mohr-Coulomb) ``f = c0 (s1 - s3) + c1 (s1 +
+        s3)``, and ``max(f, c2 s1)`` where ``c2 > 0`` (the tension cut-off)."""
+        raise NotImplementedError
+
     def describe(self) -> str:
         raise NotImplementedError
 
@@ -139,6 +148,10 @@ class HMH(Criterion):
     def params(self):
         return np.array([self.sigma_c, 0.0, 0.0, 0.0])
 
+    @property
+    def coefficients(self):
+        return np.array([1.0 / self.sigma_c, 0.0, 0.0, 0.0])
+
     def strength(self, path):
         _path_stress(path)
         return self.sigma_c / SQRT3 if path == "shear" else self.sigma_c
@@ -185,6 +198,11 @@ class DruckerPrager(Criterion):
     @property
     def params(self):
         return np.array([self.tensile, self.compressive, 0.0, 0.0])
+
+    @property
+    def coefficients(self):
+        a = self.a
+        return np.array([0.5 * (a + 1.0) / self.compressive, 0.5 * (a - 1.0) / self.compressive, 0.0, 0.0])
 
     def strength(self, path):
         _path_stress(path)
@@ -258,6 +276,12 @@ class MohrCoulomb(Criterion):
     @property
     def params(self):
         return np.array([self.cohesion, self.phi, self.tension_cutoff, 0.0])
+
+    @property
+    def coefficients(self):
+        cc = self.cohesion * math.cos(self.phi)
+        cut = 1.0 / self.tension_cutoff if self.tension_cutoff > 0.0 else 0.0
+        return np.array([0.5 / cc, 0.5 * math.sin(self.phi) / cc, cut, 0.0])
 
     def strength(self, path):
         _path_stress(path)

@@ -156,3 +156,20 @@ def test_block_on_an_incline_slides_at_the_closed_form_acceleration():
     r = incline_run(35.0)
     assert abs(r["a_fit"] / r["a_exact"] - 1.0) <= 0.01
     assert abs(r["friction"] / r["mu_N_slip"] - 1.0) <= 0.01
+
+
+@pytest.mark.parametrize("crit_name", list(CRITERIA) + ["mc-no-cutoff"])
+def test_compiled_criterion_equals_the_scene_ratio(crit_name):
+    """The kernels' criterion (dem.kernels._criterion on the ftab row of dem.fracture.bond_tables'
+    form) gives the scene's ratio to round-off on 200 random states (both signs)."""
+    from dem.kernels import _criterion
+    from scene.fracture import MohrCoulomb
+
+    crit = MohrCoulomb(20e6, 30.0) if crit_name == "mc-no-cutoff" else make_fracture(CRITERIA[crit_name], "f").criterion
+    ftab = np.zeros((2, 8))
+    ftab[1, 0] = crit.code
+    ftab[1, 1:5] = crit.coefficients
+    st = np.random.default_rng(3).normal(0.0, 30e6, size=(4, 200))
+    got = np.array([_criterion(ftab, 1, *st[:, k]) for k in range(200)])
+    want = crit.value(*st)
+    assert np.allclose(got, want, rtol=1e-13, atol=1e-13 * np.abs(want).max())

@@ -26,6 +26,7 @@ from scene import (
     make_friction,
     scene_from_dict,
 )
+from scene.fracture import principal_extremes, stress_intensity
 from scene.support import warnings
 
 MPA = 1e6
@@ -524,3 +525,36 @@ def test_cli_fem_run_says_what_it_ignores(tmp_path, capsys):
     sc = load_scene(f)
     assert ignored(sc, "dem") == [] and len(ignored(sc, "fem")) == 2
     assert ignored(scene_from_dict(edit({})), "fem") == []
+
+
+def kernel_form(crit, sxx, syy, szz, sxy):
+    """The slow numpy reference of the kernels' form of the ratio (``Criterion.coefficients``)."""
+    c = crit.coefficients
+    if crit.code in (CRIT_HMH, CRIT_DP):
+        return c[0] * stress_intensity(sxx, syy, szz, sxy) + c[1] * (sxx + syy + szz)
+    s1, s3 = principal_extremes(sxx, syy, szz, sxy)
+    f = c[0] * (s1 - s3) + c[1] * (s1 + s3)
+    return np.maximum(f, c[2] * s1) if c[2] > 0.0 else f
+
+
+@pytest.mark.parametrize("crit", CRITERIA, ids=IDS)
+def test_kernel_coefficients_give_the_ratio(crit):
+    """The division-free coefficients the kernels evaluate give ``value`` to round-off, on 200
+    random states of both signs."""
+    c = crit.coefficients
+    assert c.dtype == np.float64 and c.shape == (4,)
+    f = crit.value(*RNG_STATES)
+    assert np.allclose(kernel_form(crit, *RNG_STATES), f, rtol=1e-13, atol=1e-13 * np.abs(f).max())
+
+
+def test_kernel_coefficients_check_fails_on_a_wrong_coefficient():
+    crit = DruckerPrager(3e6, 30e6)
+
+    class Wrong(DruckerPrager):
+        @property
+        def coefficients(self):
+            c = super().coefficients
+            c[1] *= 1.001
+            return c
+    w = Wrong(3e6, 30e6)
+    assert not np.allclose(kernel_form(w, *RNG_STATES), crit.value(*RNG_STATES), rtol=1e-6, atol=0)
