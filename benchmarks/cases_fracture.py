@@ -372,3 +372,267 @@ FRICTION_TOL = {"stick.motion": ("<=", 1e-3)}
 register(Case("friction-block", "a block on a base across an unlinked Coulomb interface on an incline: sticks for "
               "tan(theta) < mu_s, slides at g (sin - mu_k cos) above; friction dissipation mu_k N slip",
               _friction_block, FRICTION_TOL, dict(tiny=10, quick=10, full=10)))
+
+
+# ----------------------------------------------------------------------------- hole-initiation
+#: the plate of ``hole-initiation``: a full plate W x H with a central hole of radius R (m), brittle HMH
+#: (sigma_c, Pa); the top grip moves by U0 f(t) (U0: the mean stress S0 = E U0 / H at f = 1, plane stress)
+HOLE = dict(W=0.6, H=0.6, R=0.1, sigma_c=30e6, S0=10e6)
+#: R / d per size and the FEM mesh size (m)
+HOLE_SIZES = {"tiny": (5, 0.02), "quick": (10, 0.01), "full": (20, 0.005)}
+
+
+def hole_scene(packing="hex", R_over_d=10, h=0.01, programme=(("ramp", 1.0, 1.0),), fracture=True):
+    """The ``hole-initiation`` plate (:data:`HOLE`): plane stress, E = 70 GPa, nu = 0.25, HMH
+    sigma_c; rollers on 'bottom' (uy = 0) and 'left' (ux = 0), the 'top' grip displaced by uy = U0 f
+    (ux free): without the hole the state is exactly uniaxial (syy = S0 f). dem.surface = "bonded"
+    (the DEM refuses fracture with "closed"), local damping 0.7, no settling."""
+    from scene.scene import scene_from_dict
+
+    W, H, R = HOLE["W"], HOLE["H"], HOLE["R"]
+    u0 = HOLE["S0"] * H / E
+    return scene_from_dict({
+        "scene": {"name": "hole-initiation"},
+        "physics": {"plane": "stress", "fracture": fracture},
+        "materials": [dict(name="brittle", rho=RHO, E=E, nu=NU,
+                           fracture={"criterion": "hmh", "sigma_c": HOLE["sigma_c"]})],
+        "geometry": {"kind": "plate_with_hole", "width": W, "height": H, "radius": R},
+        "bc": [{"part": "bottom", "kind": "displacement", "uy": 0.0},
+               {"part": "left", "kind": "displacement", "ux": 0.0},
+               {"part": "top", "kind": "displacement", "uy": u0}],
+        "loading": {"programme": [list(s) for s in programme]},
+        "dem": {"packing": packing, "spacing": R / R_over_d, "surface": "bonded", "damping": "local",
+                "damping_coefficient": 0.7, "settle": False},
+        "fem": {"order": 2, "mesh_size": h},
+    })
+
+
+def first_layer_points(packing):
+    """The points where the DEM evaluates its criterion in the first pair layer at a surface: the
+    contact points ``x_i + q_i n`` (reference configuration, n the unit bond vector from i to j) of
+    the bonds with at least one surface element (:meth:`dem.packing_base.Packing.surface`).
+    Returns (points (k, 2), bond indices (k,))."""
+    surf = packing.surface()
+    b = np.flatnonzero(surf[packing.bi] | surf[packing.bj])
+    dx = packing.bond_vectors()[b]
+    n = dx / np.linalg.norm(dx, axis=1)[:, None]
+    return packing.x[packing.bi[b]] + packing.qi[b][:, None] * n, b
+
+
+def bond_points(packing):
+    """The contact points ``x_i + q_i n`` of all bonds (reference configuration), (B, 2)."""
+    dx = packing.bond_vectors()
+    n = dx / np.linalg.norm(dx, axis=1)[:, None]
+    return packing.x[packing.bi] + packing.qi[:, None] * n
+
+
+def pair_ratio(sim, crit):
+    """The criterion ratio of every bond's pair stress tensor (23) now (:func:`dem.fracture.pair_stress`,
+    as the kernels evaluate it, with the element stresses of this step), (B,)."""
+    from dem.fracture import pair_stress, to_global
+
+    g = to_global(pair_stress(sim), sim.state.bf[:, :2])      # sxx, syy, szz, sxy
+    return np.asarray(crit.value(g[:, 0], g[:, 1], g[:, 2], g[:, 3]), float)
+
+
+def crack_branches(packing, bonds, min_bonds=3):
+    """The broken bonds ``bonds`` grouped into cracks: bonds that share an element belong to the
+    same crack (connected components of the elements joined by broken bonds). Returns a list of
+    bond-index arrays (into ``bonds``' order) of the cracks with at least ``min_bonds`` bonds,
+    largest first."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    b = np.asarray(bonds, int)
+    if len(b) == 0:
+        return []
+    i, j = packing.bi[b], packing.bj[b]
+    g = sp.coo_matrix((np.ones(len(b)), (i, j)), shape=(packing.n, packing.n))
+    _, lab = connected_components(g, directed=False)
+    comp = lab[i]
+    out = [np.flatnonzero(comp == c) for c in np.unique(comp)]
+    return sorted([k for k in out if len(k) >= min_bonds], key=len, reverse=True)
+
+
+def crack_axis(x, y):
+    """The angle (deg, in (-90, 90]) of the principal (major) axis of the points (x, y) against
+    the x axis, and the ratio of the minor to the major standard deviation (0: on a line)."""
+    p = np.column_stack([x, y]) - np.array([np.mean(x), np.mean(y)])
+    w, v = np.linalg.eigh(p.T @ p / max(len(p), 1))
+    ax = v[:, 1]
+    ang = math.degrees(math.atan2(ax[1], ax[0]))
+    ang = (ang + 90.0) % 180.0 - 90.0
+    return (90.0 if ang == -90.0 else ang), float(math.sqrt(max(w[0], 0.0) / max(w[1], 1e-300)))
+
+
+def hole_run(packing="hex", R_over_d=10, h=0.01, slow_transits=200.0, pre=0.5, post=0.15, n_crack=None,
+             chunk=50, res=None):
+    """The DEM's first break and crack path against the FEM's prediction.
+
+    The FEM (the unbroken elastic plate at f = 1) predicts the first-break factor ``lam_fem`` at
+    the DEM's first-layer contact points (:func:`first_layer_points`, :func:`coupling.initiation_factor`
+    with HMH). The DEM is then loaded quasi-statically: a ramp to ``pre`` lam_fem over 10 P-wave
+    transits of the plate (H / c_p), a hold of 10 transits, then a slow ramp at lam_fem / ``slow_transits``
+    per transit; the first break's time gives the DEM's factor ``lam_dem`` (the programme's factor
+    then). Loading goes on to (1 + ``post``) lam_dem, or until ``n_crack`` bonds (default 2 R / d) are broken,
+    and the crack's direction is the principal axis of the broken bonds' contact points."""
+    import fem
+    from coupling import initiation_factor
+    from dem.fracture import cracks
+    from dem.packing import make_packing
+    from dem.simulation import Simulation
+    from dem.state import BR_T
+
+    sc0 = hole_scene(packing, R_over_d, h)
+    if res is None:
+        res = fem.solve(sc0)
+    pk = make_packing(sc0)
+    pts, fb = first_layer_points(pk)
+    crit = sc0.materials[0].fracture.criterion
+    ini = initiation_factor(res, crit, pts)
+    ini_all = initiation_factor(res, crit, bond_points(pk))   # every bond (recorded)
+    lam = ini.factor
+    mat = sc0.materials[0]
+    transit = HOLE["H"] / math.sqrt(mat.p_wave_modulus("stress") / mat.rho)
+    prog = (("ramp", 10 * transit, pre * lam), ("hold", 10 * transit),
+            ("ramp", slow_transits * transit * (1.6 - pre), 1.6 * lam))
+    sc = hole_scene(packing, R_over_d, h, prog)
+    sim = Simulation(sc, packing=pk)
+    n_crack = n_crack or int(round(2 * R_over_d))
+    t_end = sc.loading.duration
+    t_first, lam_dem, snap = None, None, None
+    t_hold = 20 * transit                       # the end of the hold at pre lam_fem
+    while sim.state.t < t_end - 0.5 * sim.dt:
+        sim.advance(max(1, min(chunk, int(math.ceil((t_hold - sim.state.t) / sim.dt - 1e-9))))
+                    if snap is None else chunk)
+        if snap is None and sim.state.t >= t_hold - 0.5 * sim.dt:
+            snap = pair_ratio(sim, crit) / (pre * lam)      # the DEM's ratio per bond at unit load
+        brk = sim.state.brk[:, BR_T] >= 0.0
+        if t_first is None and brk.any():
+            t_first = float(sim.state.brk[brk, BR_T].min())
+            lam_dem = sim.load_factor(t_first)
+            phase(f"{packing} R/d {R_over_d}: first break at f = {lam_dem:.4g} (FEM {lam:.4g})")
+        if t_first is not None and (sim.load_factor() >= (1 + post) * lam_dem or brk.sum() >= n_crack):
+            break
+    c = cracks(sim)
+    out = dict(sim=sim, res=res, ini=ini, ini_all=ini_all, lam_fem=lam, lam_dem=lam_dem, cracks=c,
+               first_layer_bonds=fb, transit=transit, dem_ratio=snap)
+    if snap is not None:   # the DEM's own static prediction at the end of the hold (no break yet)
+        kb = int(np.argmax(snap))
+        out.update(lam_dem_static=float(1.0 / snap[kb]), static_bond=kb, static_point=bond_points(sim.packing)[kb],
+                   static_ratio_at_fem_point=float(snap[fb[ini.index]] / ini.ratio[ini.index]))
+    if lam_dem is None:
+        return out
+    k0 = int(c["bond"][0])
+    xb = bond_points(sim.packing)[k0]
+    out["first_bond_in_layer"] = bool(np.isin(k0, fb))
+    out["first_point"] = xb
+    out["first_point_fem_factor"] = float(initiation_factor(res, crit, xb[None]).factor)
+    ang, flat = crack_axis(c["x"], c["y"])
+    out.update(crack_angle=ang, crack_flatness=flat, n_broken=len(c["bond"]))
+    # each crack (connected broken bonds, >= 3) on its own: its principal axis against x
+    br = crack_branches(sim.packing, c["bond"])
+    out["branches"] = [dict(n=len(k), angle=crack_axis(c["x"][k], c["y"][k])[0],
+                            flatness=crack_axis(c["x"][k], c["y"][k])[1],
+                            x=(float(c["x"][k].min()), float(c["x"][k].max())), y=float(np.mean(c["y"][k])))
+                       for k in br]
+    # the direction from the hole's edge to the tip of each side's crack (the farthest broken point)
+    r = np.hypot(c["x"], c["y"])
+    tips = {}
+    for side, sel in (("right", c["x"] > 0), ("left", c["x"] < 0)):
+        if sel.any():
+            k = np.flatnonzero(sel)[np.argmax(r[sel])]
+            tips[side] = (float(c["x"][k]), float(c["y"][k]))
+    out["tips"] = tips
+    return out
+
+
+def hole_metrics(o, prefix):
+    """The ``hole-initiation`` metrics of one :func:`hole_run` under ``prefix``."""
+    m = {f"{prefix}.lam_fem": o["lam_fem"], f"{prefix}.lam_fem_all_bonds": o["ini_all"].factor}
+    if o["lam_dem"] is None:
+        return m
+    R = HOLE["R"]
+    ini = o["ini"]
+    br = o["branches"]
+    m.update({
+        f"{prefix}.lam_dem": o["lam_dem"],
+        f"{prefix}.first_break_err": o["lam_dem"] / o["lam_fem"] - 1.0,
+        f"{prefix}.first_break_abs_err": abs(o["lam_dem"] / o["lam_fem"] - 1.0),
+        f"{prefix}.lam_dem_static": o["lam_dem_static"],
+        f"{prefix}.quasi_static_err": abs(o["lam_dem"] / o["lam_dem_static"] - 1.0),
+        f"{prefix}.dem_ratio_at_fem_point": o["static_ratio_at_fem_point"],
+        f"{prefix}.first_in_layer": float(o["first_bond_in_layer"]),
+        f"{prefix}.first_break_offset_over_R": float(np.linalg.norm(o["first_point"] - ini.point) / R),
+        f"{prefix}.fem_factor_at_dem_first": o["first_point_fem_factor"] / o["lam_fem"],
+        f"{prefix}.first_break_angle_deg": math.degrees(math.atan2(o["first_point"][1], abs(o["first_point"][0]))),
+        f"{prefix}.fem_angle_deg": math.degrees(math.atan2(ini.point[1], abs(ini.point[0]))),
+        f"{prefix}.n_broken": float(o["n_broken"]),
+        f"{prefix}.n_cracks": float(len(br)),
+        f"{prefix}.crack_angle_all_deg": abs(o["crack_angle"]),
+        f"{prefix}.crack_angle_max_deg": max((abs(b["angle"]) for b in br), default=math.inf),
+        f"{prefix}.crack_length_max_over_R": max((b["x"][1] - b["x"][0] for b in br), default=0.0) / R,
+        f"{prefix}.load_at_stop": o["sim"].load_factor() / o["lam_dem"],
+        f"{prefix}.dem_elements": float(o["sim"].n), f"{prefix}.dem_steps": float(o["sim"].state.step),
+    })
+    return m
+
+
+HOLE_PACKINGS = ("hex-fitted", "hex")
+
+
+def _hole_initiation(size):
+    import time
+
+    import fem
+
+    rd, h = HOLE_SIZES[size]
+    t0 = time.perf_counter()
+    res = fem.solve(hole_scene(R_over_d=rd, h=h))
+    t_fem = time.perf_counter() - t0
+    phase(f"FEM h = {h:g} m in {t_fem:.1f} s")
+    metrics, arrays, params = {"fem_wall_s": t_fem}, {}, {}
+    for pk in HOLE_PACKINGS:
+        t0 = time.perf_counter()
+        o = hole_run(pk, rd, h, res=res)
+        metrics.update(hole_metrics(o, pk))
+        metrics[f"{pk}.dem_wall_s"] = time.perf_counter() - t0
+        c = o["cracks"]
+        arrays.update({f"{pk}_crack_x": c["x"], f"{pk}_crack_y": c["y"], f"{pk}_crack_t": c["time"],
+                       f"{pk}_crack_mode": c["mode"], f"{pk}_fem_ratio": o["ini"].ratio,
+                       f"{pk}_layer_points": bond_points(o["sim"].packing)[o["first_layer_bonds"]]})
+        if o["dem_ratio"] is not None:
+            arrays[f"{pk}_dem_ratio"] = o["dem_ratio"][o["first_layer_bonds"]]
+        params[pk] = dict(spacing=HOLE["R"] / rd, dt=o["sim"].dt, transit_s=o["transit"],
+                          programme=list(zip(o["sim"].prog_t.tolist(), o["sim"].prog_f.tolist())))
+        phase(f"{pk}: first break {metrics.get(f'{pk}.first_break_err', math.nan):+.4f} against the FEM, "
+              f"cracks {metrics.get(f'{pk}.crack_angle_max_deg', math.nan):.2f} deg off x")
+    params.update(HOLE, R_over_d=rd, mesh_size=h, E=E, nu=NU, rho=RHO, plane="stress", surface="bonded",
+                  criterion="hmh", load="top grip uy = U0 f, rollers bottom (uy) and left (ux)")
+    return dict(metrics=metrics, arrays=arrays, params=params, notes=[
+        "lam: the load factor (top grip displacement over U0 = S0 H / E, S0 = 10 MPa); lam_fem: the FEM's "
+        "first-break factor at the DEM's first-layer bond contact points (coupling.initiation_factor, element "
+        "stress, HMH); lam_dem: the programme's factor at the DEM's first break (State.brk BR_T)",
+        "lam_dem_static: 1 / the largest HMH ratio of the DEM's pair tensors at the end of the hold at 0.5 lam_fem "
+        "(linear scaling); quasi_static_err compares it with the dynamic first break (the ramp's lag)",
+        "dem_ratio_at_fem_point: the DEM's pair-tensor ratio at the FEM's critical bond over the FEM's ratio "
+        "there (1: the DEM's surface stress is right where the FEM says it breaks)",
+        "crack_angle_max_deg: the largest angle between the x axis (perpendicular to the load) and the principal "
+        "axis of each crack (broken bonds joined through shared elements, >= 3 bonds)",
+        "dem.surface = bonded (fracture with closed is refused): the surface cells' stresses are the paper's (5) "
+        "over bonded faces, known to be off at the surface (docs/model.md)"])
+
+
+_HOLE_ERR = tuple(f"{pk}.first_break_abs_err" for pk in HOLE_PACKINGS)
+#: the issue's acceptance: the first break within 5 % of the FEM's prediction, the cracks perpendicular
+#: to the load within 10 degrees; and the run's own check that the ramp was slow enough (the dynamic
+#: first break against the DEM's static prediction from the hold). The 5 % holds at full size only
+#: (R/d = 20); tiny and quick record it (ungated)
+HOLE_TOL = {**{k: ("<=", 0.05) for k in _HOLE_ERR},
+            **{f"{pk}.crack_angle_max_deg": ("<=", 10.0) for pk in HOLE_PACKINGS},
+            **{f"{pk}.quasi_static_err": ("<=", 0.005) for pk in HOLE_PACKINGS}}
+
+register(Case("hole-initiation", "plate with a hole in tension, brittle HMH, bonded surface (hex-fitted and hex): "
+              "the DEM's first-break load against the FEM's prediction at the DEM's first-layer bonds, and the "
+              "crack direction", _hole_initiation, HOLE_TOL, dict(tiny=8, quick=30, full=650),
+              ungated={"tiny": _HOLE_ERR, "quick": _HOLE_ERR}))

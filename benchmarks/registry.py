@@ -16,7 +16,9 @@ Tolerances map a metric name to ``(op, value)``:
 ``s > 1`` loosens every check, ``s < 1`` tightens it, ``s = 0`` breaks (nearly) all of them.
 A case declares its tolerances per size: ``tolerances`` hold at ``quick`` and ``full`` (the
 documented accuracy) and ``tiny_tolerances`` override them at ``tiny`` size (the test-suite's
-coarse smoke runs, stated and reported like the others).
+coarse smoke runs, stated and reported like the others). ``ungated`` names, per size, metrics
+whose tolerance does not apply at that size (an acceptance that only the ``full`` resolution is
+meant to meet): they are still measured and reported, only not checked.
 """
 from __future__ import annotations
 
@@ -215,6 +217,7 @@ class Case:
     tolerances: dict                 # metric -> (op, value), at quick and full size
     expected_s: dict = field(default_factory=dict)   # size -> expected wall time here, s
     tiny_tolerances: dict = field(default_factory=dict)   # overrides at tiny size
+    ungated: dict = field(default_factory=dict)   # size -> metrics measured but not checked at that size
 
     def __post_init__(self):
         _validate_tolerances(self.name, self.tolerances)
@@ -222,11 +225,19 @@ class Case:
         extra = set(self.tiny_tolerances) - set(self.tolerances)
         if extra:
             raise ValueError(f"case {self.name!r}: tiny tolerances for metrics without a tolerance: {sorted(extra)}")
+        for size, names in self.ungated.items():
+            if size not in SIZES:
+                raise ValueError(f"case {self.name!r}: ungated size {size!r}; allowed: {SIZES}")
+            extra = set(names) - set(self.tolerances)
+            if extra:
+                raise ValueError(f"case {self.name!r}: ungated metrics without a tolerance: {sorted(extra)}")
 
     def tolerances_for(self, size):
         t = dict(self.tolerances)
         if size == "tiny":
             t.update(self.tiny_tolerances)
+        for k in self.ungated.get(size, ()):
+            t.pop(k, None)
         return t
 
     def evaluate(self, metrics, size="quick", tolerance_scale=1.0):

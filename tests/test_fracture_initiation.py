@@ -166,3 +166,26 @@ def test_kirsch_hole_hmh(kirsch):
     # a point next to the hole's side (theta = 0, hoop stress -S) breaks later than the top
     side = initiation_factor(kirsch, crit, ring[:1])
     assert side.factor > 2.5 * ini.factor
+
+
+# --------------------------------------------------------------------------- the verify case (DEM)
+def test_hole_initiation_case_tiny():
+    """``hole-initiation`` at tiny size (R/d = 5; runs the DEM): the physics, two-sided. The loading
+    is quasi-static (the dynamic first break equals the DEM's own static prediction to 0.1 %),
+    the first break is in the first pair layer at the hole, next to where the FEM predicts it, at a
+    factor within a band about the measured value (hex-fitted -12.6 %, hex +6.5 % against the FEM:
+    the bonded surface's error, see docs/verification.md), and every crack runs perpendicular to
+    the load within 10 degrees (measured < 3)."""
+    from benchmarks import cases as C
+
+    r = C.get("hole-initiation").run(size="tiny")
+    m = r["metrics"]
+    assert r["passed"], {k: m.get(k) for k, ok in r["checks"].items() if not ok}
+    for pk in ("hex-fitted", "hex"):
+        assert m[f"{pk}.quasi_static_err"] <= 1e-3
+        assert m[f"{pk}.first_in_layer"] == 1.0
+        assert 0.0 < m[f"{pk}.first_break_offset_over_R"] <= 1.0      # at the hole, not elsewhere
+        assert 0.0 <= m[f"{pk}.crack_angle_max_deg"] <= 10.0
+        assert m[f"{pk}.n_cracks"] >= 1 and m[f"{pk}.crack_length_max_over_R"] >= 0.3
+    assert -0.16 <= m["hex-fitted.first_break_err"] <= -0.09
+    assert 0.03 <= m["hex.first_break_err"] <= 0.10

@@ -88,6 +88,20 @@ def test_every_case_tolerance_scales():
                 assert R.scale_tolerance(op, v, 2.0) != R.scale_tolerance(op, v, 1.0), (c.name, k)
 
 
+def test_ungated_metric_is_reported_not_checked():
+    """A metric ungated at a size is measured and reported there but not checked; at the other
+    sizes its tolerance holds (a miss fails); naming an unknown size or metric is an error."""
+    case = R.Case("t", "test case", lambda size: dict(metrics={"e": 0.5, "f": 0.1}),
+                  {"e": ("<=", 0.1), "f": ("<=", 1.0)}, ungated={"quick": ("e",)})
+    q, full = case.run(size="quick"), case.run(size="full")
+    assert q["passed"] and "e" not in q["checks"] and q["metrics"]["e"] == 0.5
+    assert not full["passed"] and full["checks"] == {"e": False, "f": True}
+    with pytest.raises(ValueError, match="ungated size"):
+        R.Case("t", "x", lambda size: {}, {"e": ("<=", 1.0)}, ungated={"big": ("e",)})
+    with pytest.raises(ValueError, match="ungated metrics without a tolerance"):
+        R.Case("t", "x", lambda size: {}, {"e": ("<=", 1.0)}, ungated={"quick": ("g",)})
+
+
 def test_env_scale(monkeypatch):
     case = R.Case("t", "test case", lambda size: dict(metrics={"e": 0.5}), {"e": ("<=", 1.0)})
     monkeypatch.setenv("DEMFEM_TOL_SCALE", "0.25")
