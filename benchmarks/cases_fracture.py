@@ -382,11 +382,13 @@ HOLE = dict(W=0.6, H=0.6, R=0.1, sigma_c=30e6, S0=10e6)
 HOLE_SIZES = {"tiny": (5, 0.02), "quick": (10, 0.01), "full": (20, 0.005)}
 
 
-def hole_scene(packing="hex", R_over_d=10, h=0.01, programme=(("ramp", 1.0, 1.0),), fracture=True):
+def hole_scene(packing="hex", R_over_d=10, h=0.01, programme=(("ramp", 1.0, 1.0),), fracture=True,
+               surface="bonded"):
     """The ``hole-initiation`` plate (:data:`HOLE`): plane stress, E = 70 GPa, nu = 0.25, HMH
     sigma_c; rollers on 'bottom' (uy = 0) and 'left' (ux = 0), the 'top' grip displaced by uy = U0 f
     (ux free): without the hole the state is exactly uniaxial (syy = S0 f). dem.surface = "bonded"
-    (the DEM refuses fracture with "closed"), local damping 0.7, no settling."""
+    (the DEM refuses fracture with "closed"; ``surface="closed"`` with ``fracture=False`` is the
+    elastic run of :func:`closed_static`), local damping 0.7, no settling."""
     from scene.scene import scene_from_dict
 
     W, H, R = HOLE["W"], HOLE["H"], HOLE["R"]
@@ -401,7 +403,7 @@ def hole_scene(packing="hex", R_over_d=10, h=0.01, programme=(("ramp", 1.0, 1.0)
                {"part": "left", "kind": "displacement", "ux": 0.0},
                {"part": "top", "kind": "displacement", "uy": u0}],
         "loading": {"programme": [list(s) for s in programme]},
-        "dem": {"packing": packing, "spacing": R / R_over_d, "surface": "bonded", "damping": "local",
+        "dem": {"packing": packing, "spacing": R / R_over_d, "surface": surface, "damping": "local",
                 "damping_coefficient": 0.7, "settle": False},
         "fem": {"order": 2, "mesh_size": h},
     })
@@ -424,6 +426,25 @@ def bond_points(packing):
     dx = packing.bond_vectors()
     n = dx / np.linalg.norm(dx, axis=1)[:, None]
     return packing.x[packing.bi] + packing.qi[:, None] * n
+
+
+def closed_static(packing, R_over_d, crit, pk=None, tol=1e-7):
+    """What the closed surface would predict (recorded; the DEM refuses fracture with it): the
+    elastic plate with dem.surface = "closed" (no fracture), ramped to f = 1 over 10 transits and
+    settled to an unbalanced-force ratio ``tol``; returns (1 / the largest HMH ratio of its pair
+    tensors (23), the bond where it is reached, every bond's ratio at unit load, the simulation);
+    ``pk``: the packing (default: the scene's)."""
+    from dem.simulation import Simulation
+
+    mat_sc = hole_scene(packing, R_over_d)
+    mat = mat_sc.materials[0]
+    transit = HOLE["H"] / math.sqrt(mat.p_wave_modulus("stress") / mat.rho)
+    sc = hole_scene(packing, R_over_d, programme=(("ramp", 10 * transit, 1.0),), fracture=False, surface="closed")
+    sim = Simulation(sc, packing=pk)
+    sim.run(settle=False)
+    sim.settle(tol=tol, max_time=200 * transit)
+    r = pair_ratio(sim, crit) / sim.load_factor()
+    return float(1.0 / r.max()), int(np.argmax(r)), r, sim
 
 
 def pair_ratio(sim, crit):
@@ -474,8 +495,10 @@ def hole_run(packing="hex", R_over_d=10, h=0.01, slow_transits=200.0, pre=0.5, p
     with HMH). The DEM is then loaded quasi-statically: a ramp to ``pre`` lam_fem over 10 P-wave
     transits of the plate (H / c_p), a hold of 10 transits, then a slow ramp at lam_fem / ``slow_transits``
     per transit; the first break's time gives the DEM's factor ``lam_dem`` (the programme's factor
-    then). Loading goes on to (1 + ``post``) lam_dem, or until ``n_crack`` bonds (default 2 R / d) are broken,
-    and the crack's direction is the principal axis of the broken bonds' contact points."""
+    then). Loading goes on to (1 + ``post``) max(lam_dem, lam_fem) (a DEM that breaks early, e.g. a
+    surface cell in shear, still reaches the load at which the FEM expects the crack), or until
+    ``n_crack`` bonds (default 2 R / d) are broken; each crack's direction is the principal axis of
+    its broken bonds' contact points (:func:`crack_branches`)."""
     import fem
     from coupling import initiation_factor
     from dem.fracture import cracks
@@ -512,11 +535,11 @@ def hole_run(packing="hex", R_over_d=10, h=0.01, slow_transits=200.0, pre=0.5, p
             t_first = float(sim.state.brk[brk, BR_T].min())
             lam_dem = sim.load_factor(t_first)
             phase(f"{packing} R/d {R_over_d}: first break at f = {lam_dem:.4g} (FEM {lam:.4g})")
-        if t_first is not None and (sim.load_factor() >= (1 + post) * lam_dem or brk.sum() >= n_crack):
+        if t_first is not None and (sim.load_factor() >= (1 + post) * max(lam_dem, lam) or brk.sum() >= n_crack):
             break
     c = cracks(sim)
     out = dict(sim=sim, res=res, ini=ini, ini_all=ini_all, lam_fem=lam, lam_dem=lam_dem, cracks=c,
-               first_layer_bonds=fb, transit=transit, dem_ratio=snap)
+               first_layer_bonds=fb, transit=transit, dem_ratio=snap, R_over_d=R_over_d)
     if snap is not None:   # the DEM's own static prediction at the end of the hold (no break yet)
         kb = int(np.argmax(snap))
         out.update(lam_dem_static=float(1.0 / snap[kb]), static_bond=kb, static_point=bond_points(sim.packing)[kb],
@@ -530,14 +553,21 @@ def hole_run(packing="hex", R_over_d=10, h=0.01, slow_transits=200.0, pre=0.5, p
     out["first_point_fem_factor"] = float(initiation_factor(res, crit, xb[None]).factor)
     ang, flat = crack_axis(c["x"], c["y"])
     out.update(crack_angle=ang, crack_flatness=flat, n_broken=len(c["bond"]))
-    # each crack (connected broken bonds, >= 3) on its own: its principal axis against x
-    br = crack_branches(sim.packing, c["bond"])
-    out["branches"] = [dict(n=len(k), angle=crack_axis(c["x"][k], c["y"][k])[0],
-                            flatness=crack_axis(c["x"][k], c["y"][k])[1],
-                            x=(float(c["x"][k].min()), float(c["x"][k].max())), y=float(np.mean(c["y"][k])))
-                       for k in br]
-    # the direction from the hole's edge to the tip of each side's crack (the farthest broken point)
+    # each crack (connected broken bonds, >= 3) on its own: the principal axis of all its bonds, of
+    # those farther than 2 d from the hole's edge (where it grows, past the surface cells), and the
+    # direction from its point nearest the hole's centre to its farthest (the tip)
     r = np.hypot(c["x"], c["y"])
+    far = r > HOLE["R"] + 2.0 * HOLE["R"] / R_over_d
+    out["branches"] = []
+    for k in crack_branches(sim.packing, c["bond"]):
+        kf = k[far[k]]
+        a, b = k[np.argmin(r[k])], k[np.argmax(r[k])]
+        out["branches"].append(dict(
+            n=len(k), n_far=len(kf), angle=crack_axis(c["x"][k], c["y"][k])[0],
+            angle_far=crack_axis(c["x"][kf], c["y"][kf])[0] if len(kf) >= 3 else math.nan,
+            angle_tip=math.degrees(math.atan2(c["y"][b] - c["y"][a], abs(c["x"][b] - c["x"][a]))),
+            length=float(r[b] - r[a]), x=(float(c["x"][k].min()), float(c["x"][k].max())),
+            y=float(np.mean(c["y"][k]))))
     tips = {}
     for side, sel in (("right", c["x"] > 0), ("left", c["x"] < 0)):
         if sel.any():
@@ -555,6 +585,7 @@ def hole_metrics(o, prefix):
     R = HOLE["R"]
     ini = o["ini"]
     br = o["branches"]
+    grown = [b for b in br if b["n_far"] >= 3]
     m.update({
         f"{prefix}.lam_dem": o["lam_dem"],
         f"{prefix}.first_break_err": o["lam_dem"] / o["lam_fem"] - 1.0,
@@ -563,15 +594,21 @@ def hole_metrics(o, prefix):
         f"{prefix}.quasi_static_err": abs(o["lam_dem"] / o["lam_dem_static"] - 1.0),
         f"{prefix}.dem_ratio_at_fem_point": o["static_ratio_at_fem_point"],
         f"{prefix}.first_in_layer": float(o["first_bond_in_layer"]),
-        f"{prefix}.first_break_offset_over_R": float(np.linalg.norm(o["first_point"] - ini.point) / R),
+        f"{prefix}.first_break_depth_over_d": float((np.linalg.norm(o["first_point"]) - R) / (R / o["R_over_d"])),
+        f"{prefix}.fem_depth_over_d": float((np.linalg.norm(ini.point) - R) / (R / o["R_over_d"])),
         f"{prefix}.fem_factor_at_dem_first": o["first_point_fem_factor"] / o["lam_fem"],
         f"{prefix}.first_break_angle_deg": math.degrees(math.atan2(o["first_point"][1], abs(o["first_point"][0]))),
         f"{prefix}.fem_angle_deg": math.degrees(math.atan2(ini.point[1], abs(ini.point[0]))),
         f"{prefix}.n_broken": float(o["n_broken"]),
         f"{prefix}.n_cracks": float(len(br)),
         f"{prefix}.crack_angle_all_deg": abs(o["crack_angle"]),
-        f"{prefix}.crack_angle_max_deg": max((abs(b["angle"]) for b in br), default=math.inf),
-        f"{prefix}.crack_length_max_over_R": max((b["x"][1] - b["x"][0] for b in br), default=0.0) / R,
+        f"{prefix}.crack_angle_max_deg": max((abs(b["angle_far"]) for b in grown), default=math.inf),
+        f"{prefix}.crack_angle_all_bonds_max_deg": max((abs(b["angle"]) for b in br), default=math.inf),
+        f"{prefix}.crack_angle_tip_max_deg": max((abs(b["angle_tip"]) for b in br), default=math.inf),
+        f"{prefix}.crack_length_max_over_R": max((b["length"] for b in br), default=0.0) / R,
+        f"{prefix}.n_tension_breaks": float(np.sum(o["cracks"]["mode"] == 0)),
+        f"{prefix}.n_shear_breaks": float(np.sum(o["cracks"]["mode"] == 1)),
+        f"{prefix}.first_break_mode": float(o["cracks"]["mode"][0]),
         f"{prefix}.load_at_stop": o["sim"].load_factor() / o["lam_dem"],
         f"{prefix}.dem_elements": float(o["sim"].n), f"{prefix}.dem_steps": float(o["sim"].state.step),
     })
@@ -603,6 +640,17 @@ def _hole_initiation(size):
                        f"{pk}_layer_points": bond_points(o["sim"].packing)[o["first_layer_bonds"]]})
         if o["dem_ratio"] is not None:
             arrays[f"{pk}_dem_ratio"] = o["dem_ratio"][o["first_layer_bonds"]]
+        # recorded: what the closed surface (refused with fracture) would predict, elastic and settled
+        t0 = time.perf_counter()
+        crit = o["sim"].scene.materials[0].fracture.criterion
+        lam_c, kb, rc, simc = closed_static(pk, rd, crit, pk=o["sim"].packing)
+        fb, ini = o["first_layer_bonds"], o["ini"]
+        metrics.update({f"{pk}.closed_static_err": lam_c / o["lam_fem"] - 1.0,
+                        f"{pk}.closed_ratio_at_fem_point": float(rc[fb[ini.index]] / ini.ratio[ini.index]),
+                        f"{pk}.closed_static_in_layer": float(np.isin(kb, fb)),
+                        f"{pk}.closed_unbalanced_ratio": simc.unbalanced_ratio,
+                        f"{pk}.closed_wall_s": time.perf_counter() - t0})
+        arrays[f"{pk}_closed_ratio"] = rc[fb]
         params[pk] = dict(spacing=HOLE["R"] / rd, dt=o["sim"].dt, transit_s=o["transit"],
                           programme=list(zip(o["sim"].prog_t.tolist(), o["sim"].prog_f.tolist())))
         phase(f"{pk}: first break {metrics.get(f'{pk}.first_break_err', math.nan):+.4f} against the FEM, "
@@ -617,8 +665,15 @@ def _hole_initiation(size):
         "(linear scaling); quasi_static_err compares it with the dynamic first break (the ramp's lag)",
         "dem_ratio_at_fem_point: the DEM's pair-tensor ratio at the FEM's critical bond over the FEM's ratio "
         "there (1: the DEM's surface stress is right where the FEM says it breaks)",
-        "crack_angle_max_deg: the largest angle between the x axis (perpendicular to the load) and the principal "
-        "axis of each crack (broken bonds joined through shared elements, >= 3 bonds)",
+        "crack_angle_max_deg (gated): the largest angle between the x axis (perpendicular to the load) and the "
+        "principal axis of each crack's broken bonds farther than 2 d from the hole's edge (cracks: broken bonds "
+        "joined through shared elements, >= 3 bonds there; inf: no crack grew that far); recorded: the same over "
+        "all its bonds (crack_angle_all_bonds_max_deg, the surface cells' shear breaks included), from its point "
+        "nearest the hole to its tip (crack_angle_tip_max_deg), and over every broken bond (crack_angle_all_deg)",
+        "first_break_mode: 0 tension, 1 shear, 2 compression-shear (dem.fracture.MODES)",
+        "closed_*: recorded, what dem.surface = closed would predict (the DEM refuses fracture with it): the same "
+        "plate elastic, settled at f = 1 to an unbalanced ratio of 1e-7, 1 / its largest pair-tensor HMH ratio "
+        "against lam_fem (closed_static_err) and its ratio at the FEM's critical bond over the FEM's",
         "dem.surface = bonded (fracture with closed is refused): the surface cells' stresses are the paper's (5) "
         "over bonded faces, known to be off at the surface (docs/model.md)"])
 

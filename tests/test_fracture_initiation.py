@@ -184,7 +184,7 @@ def test_hole_initiation_case_tiny():
     for pk in ("hex-fitted", "hex"):
         assert m[f"{pk}.quasi_static_err"] <= 1e-3
         assert m[f"{pk}.first_in_layer"] == 1.0
-        assert 0.0 < m[f"{pk}.first_break_offset_over_R"] <= 1.0      # at the hole, not elsewhere
+        assert 0.0 < m[f"{pk}.first_break_depth_over_d"] <= 1.0      # at the hole, not elsewhere
         assert 0.0 <= m[f"{pk}.crack_angle_max_deg"] <= 10.0
         assert m[f"{pk}.n_cracks"] >= 1 and m[f"{pk}.crack_length_max_over_R"] >= 0.3
     assert -0.16 <= m["hex-fitted.first_break_err"] <= -0.09
