@@ -380,6 +380,10 @@ register(Case("friction-block", "a block on a base across an unlinked Coulomb in
 HOLE = dict(W=0.6, H=0.6, R=0.1, sigma_c=30e6, S0=10e6)
 #: R / d per size and the FEM mesh size (m)
 HOLE_SIZES = {"tiny": (5, 0.02), "quick": (10, 0.01), "full": (20, 0.005)}
+#: the one-thread kernel at every size: on the shared 2-core machine the two-thread kernel that
+#: "auto" picks above 4096 elements ran the full size (15,000 elements) at 2.8e5 element-steps/s
+#: (about 5e6 per second of run at quick, R/d = 10, with the one-thread kernel)
+KERNEL = "serial"
 
 
 def hole_scene(packing="hex", R_over_d=10, h=0.01, programme=(("ramp", 1.0, 1.0),), fracture=True,
@@ -440,7 +444,7 @@ def closed_static(packing, R_over_d, crit, pk=None, tol=1e-7):
     mat = mat_sc.materials[0]
     transit = HOLE["H"] / math.sqrt(mat.p_wave_modulus("stress") / mat.rho)
     sc = hole_scene(packing, R_over_d, programme=(("ramp", 10 * transit, 1.0),), fracture=False, surface="closed")
-    sim = Simulation(sc, packing=pk)
+    sim = Simulation(sc, packing=pk, kernel=KERNEL)
     sim.run(settle=False)
     sim.settle(tol=tol, max_time=200 * transit)
     r = pair_ratio(sim, crit) / sim.load_factor()
@@ -520,7 +524,7 @@ def hole_run(packing="hex", R_over_d=10, h=0.01, slow_transits=200.0, pre=0.5, p
     prog = (("ramp", 10 * transit, pre * lam), ("hold", 10 * transit),
             ("ramp", slow_transits * transit * (1.6 - pre), 1.6 * lam))
     sc = hole_scene(packing, R_over_d, h, prog)
-    sim = Simulation(sc, packing=pk)
+    sim = Simulation(sc, packing=pk, kernel=KERNEL)
     n_crack = n_crack or int(round(2 * R_over_d))
     t_end = sc.loading.duration
     t_first, lam_dem, snap = None, None, None

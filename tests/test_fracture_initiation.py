@@ -175,7 +175,7 @@ def test_hole_initiation_case_tiny():
     the first break is in the first pair layer at the hole, next to where the FEM predicts it, at a
     factor within a band about the measured value (hex-fitted -12.6 %, hex +6.5 % against the FEM:
     the bonded surface's error, see docs/verification.md), and every crack runs perpendicular to
-    the load within 10 degrees (measured < 3)."""
+    the load within 10 degrees (measured < 0.01)."""
     from benchmarks import cases as C
 
     r = C.get("hole-initiation").run(size="tiny")
@@ -189,3 +189,5 @@ def test_hole_initiation_case_tiny():
         assert m[f"{pk}.n_cracks"] >= 1 and m[f"{pk}.crack_length_max_over_R"] >= 0.3
     assert -0.16 <= m["hex-fitted.first_break_err"] <= -0.09
     assert 0.03 <= m["hex.first_break_err"] <= 0.10
+    # the closed surface's elastic prediction (recorded: fracture refuses it): measured -3.3 % on hex-fitted
+    assert -0.05 <= m["hex-fitted.closed_static_err"] <= 0.0
