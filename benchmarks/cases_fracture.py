@@ -590,6 +590,7 @@ def hole_metrics(o, prefix):
     ini = o["ini"]
     br = o["branches"]
     grown = [b for b in br if b["n_far"] >= 3]
+    t_ten = o["cracks"]["time"][o["cracks"]["mode"] == 0]     # the tension-mode breaks, in order
     m.update({
         f"{prefix}.lam_dem": o["lam_dem"],
         f"{prefix}.first_break_err": o["lam_dem"] / o["lam_fem"] - 1.0,
@@ -613,6 +614,8 @@ def hole_metrics(o, prefix):
         f"{prefix}.n_tension_breaks": float(np.sum(o["cracks"]["mode"] == 0)),
         f"{prefix}.n_shear_breaks": float(np.sum(o["cracks"]["mode"] == 1)),
         f"{prefix}.first_break_mode": float(o["cracks"]["mode"][0]),
+        f"{prefix}.first_tension_break_err": (o["sim"].load_factor(float(t_ten[0])) / o["lam_fem"] - 1.0
+                                              if len(t_ten) else math.inf),
         f"{prefix}.load_at_stop": o["sim"].load_factor() / o["lam_dem"],
         f"{prefix}.dem_elements": float(o["sim"].n), f"{prefix}.dem_steps": float(o["sim"].state.step),
     })
@@ -674,7 +677,8 @@ def _hole_initiation(size):
         "joined through shared elements, >= 3 bonds there; inf: no crack grew that far); recorded: the same over "
         "all its bonds (crack_angle_all_bonds_max_deg, the surface cells' shear breaks included), from its point "
         "nearest the hole to its tip (crack_angle_tip_max_deg), and over every broken bond (crack_angle_all_deg)",
-        "first_break_mode: 0 tension, 1 shear, 2 compression-shear (dem.fracture.MODES)",
+        "first_break_mode: 0 tension, 1 shear, 2 compression-shear (dem.fracture.MODES); first_tension_break_err: "
+        "the factor at the first tension-mode break against lam_fem (after any shear breaks before it)",
         "closed_*: recorded, what dem.surface = closed would predict (the DEM refuses fracture with it): the same "
         "plate elastic, settled at f = 1 to an unbalanced ratio of 1e-7, 1 / its largest pair-tensor HMH ratio "
         "against lam_fem (closed_static_err) and its ratio at the FEM's critical bond over the FEM's",
@@ -693,5 +697,5 @@ HOLE_TOL = {**{k: ("<=", 0.05) for k in _HOLE_ERR},
 
 register(Case("hole-initiation", "plate with a hole in tension, brittle HMH, bonded surface (hex-fitted and hex): "
               "the DEM's first-break load against the FEM's prediction at the DEM's first-layer bonds, and the "
-              "crack direction", _hole_initiation, HOLE_TOL, dict(tiny=8, quick=30, full=650),
+              "crack direction", _hole_initiation, HOLE_TOL, dict(tiny=15, quick=35, full=200),
               ungated={"tiny": _HOLE_ERR, "quick": _HOLE_ERR}))
