@@ -1,5 +1,6 @@
-"""Verification cases of fracture and contact (issue 13): ``pair-stress``, ``strength-homogeneous``
-and ``no-tension``. Registered at the bottom (imported by :mod:`benchmarks.cases`)."""
+"""Verification cases of fracture and contact (issue 13): ``pair-stress``, ``strength-homogeneous``,
+``no-tension``, ``friction-block`` and ``hole-initiation``. Registered after each case's code
+(this module is imported by :mod:`benchmarks.cases`)."""
 from __future__ import annotations
 
 import math
@@ -665,6 +666,10 @@ def _hole_initiation(size):
     params.update(HOLE, R_over_d=rd, mesh_size=h, E=E, nu=NU, rho=RHO, plane="stress", surface="bonded",
                   criterion="hmh", load="top grip uy = U0 f, rollers bottom (uy) and left (ux)")
     return dict(metrics=metrics, arrays=arrays, params=params, notes=[
+        "NOT MET at full size (R/d = 20): the first break is 36 % (hex-fitted) and 14 % (hex) below the FEM's "
+        "prediction, and neither error shrinks with R/d (measured 2026-12-18, docs/verification.md): hex-fitted "
+        "breaks first in shear in a bonded-surface cell (the closed surface, refused with fracture, predicts it "
+        "within 0.2 % elastically: closed_static_err), hex at its staircase's corners",
         "lam: the load factor (top grip displacement over U0 = S0 H / E, S0 = 10 MPa); lam_fem: the FEM's "
         "first-break factor at the DEM's first-layer bond contact points (coupling.initiation_factor, element "
         "stress, HMH); lam_dem: the programme's factor at the DEM's first break (State.brk BR_T)",
