@@ -418,7 +418,9 @@ def first_layer_points(packing):
     """The points where the DEM evaluates its criterion in the first pair layer at a surface: the
     contact points ``x_i + q_i n`` (reference configuration, n the unit bond vector from i to j) of
     the bonds with at least one surface element (:meth:`dem.packing_base.Packing.surface`).
-    Returns (points (k, 2), bond indices (k,))."""
+    ``packing``: a packing or a :class:`dem.simulation.Simulation` (its packing). Returns (points
+    (k, 2), bond indices (k,))."""
+    packing = getattr(packing, "packing", packing)
     surf = packing.surface()
     b = np.flatnonzero(surf[packing.bi] | surf[packing.bj])
     dx = packing.bond_vectors()[b]

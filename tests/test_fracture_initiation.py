@@ -191,3 +191,28 @@ def test_hole_initiation_case_tiny():
     assert 0.03 <= m["hex.first_break_err"] <= 0.10
     # the closed surface's elastic prediction (recorded: fracture refuses it): measured -3.3 % on hex-fitted
     assert -0.05 <= m["hex-fitted.closed_static_err"] <= 0.0
+
+
+def test_first_layer_points():
+    """The DEM's first-layer points: the contact points of exactly the bonds with a surface element,
+    on a hex plate with a hole at x_i + q_i n (the bond midpoint on this uniform lattice), within
+    1.5 spacings of a surface (a staircase cell lies deeper); every other bond's point is at least
+    one row (0.866 d) in."""
+    from benchmarks.cases_fracture import bond_points, first_layer_points, hole_scene
+    from dem.packing import make_packing
+
+    sc = hole_scene("hex", R_over_d=5, h=0.02)
+    pk = make_packing(sc)
+    d = sc.dem.spacing
+    pts, b = first_layer_points(pk)
+    surf = pk.surface()
+    assert set(b.tolist()) == set(np.flatnonzero(surf[pk.bi] | surf[pk.bj]).tolist()) and 0 < len(b) < pk.n_bonds
+    mid = 0.5 * (pk.x[pk.bi[b]] + pk.x[pk.bj[b]])
+    assert np.allclose(pts, mid, rtol=0, atol=1e-12)
+
+    def depth(p):   # distance to the plate's edges or the hole's circle
+        return np.minimum.reduce([p[:, 0] + 0.3, 0.3 - p[:, 0], p[:, 1] + 0.3, 0.3 - p[:, 1],
+                                  np.hypot(p[:, 0], p[:, 1]) - 0.1])
+    assert depth(pts).max() <= 1.5 * d          # (the staircase: measured 1.34 d)
+    rest = np.setdiff1d(np.arange(pk.n_bonds), b)
+    assert depth(bond_points(pk)[rest]).min() >= 0.85 * d   # measured 0.866 d (sqrt(3)/2: the next row)
