@@ -169,12 +169,13 @@ def _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, frac, s
 
 
 @njit(inline="always")
-def _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf):
+def _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, frac, status):
     """Element e whose cell its bonds do not close (:mod:`dem.surface`; its weights in ``adj_f``
     are zero): (volumetric term, rotation increment) from the least-squares displacement
     gradient of the last step's increments, ``K_eff dG = sum_k du (x) w_k`` with
     ``w_k = adj_t[k, 0] n + adj_t[k, 1] t`` (du = du_nb - du_e, n the bond normal, t = (-ny, nx)):
-    ``K_eff tr dG`` and ``K_eff (dG_yx - dG_xy) / 2``."""
+    ``K_eff tr dG`` and ``K_eff (dG_yx - dG_xy) / 2``. With ``frac`` a pair apart is left out
+    (the crack's opening is no strain of the cell; the weights stay those of the intact cell)."""
     acc = 0.0
     rot = 0.0
     e = np.uint64(e)
@@ -182,8 +183,10 @@ def _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf):
     uyi = kin[e, K_DUY]
     for ks in range(adj_ptr[e], adj_ptr[e + np.uint64(1)]):
         k = np.uint64(ks)
-        _, ux, uy = _rel_du(k, adj_nb, kin, uxi, uyi, adj_o, dH, periodic)
         b = np.uint64(adj_b[k])
+        if frac and status[b] == SEPARATED:
+            continue
+        _, ux, uy = _rel_du(k, adj_nb, kin, uxi, uyi, adj_o, dH, periodic)
         nx = bf[b, BF_NX]
         ny = bf[b, BF_NY]
         wx = adj_t[k, 0] * nx - adj_t[k, 1] * ny
@@ -194,12 +197,12 @@ def _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf):
 
 
 @njit(inline="always")
-def _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c):
+def _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c, frac, status):
     """Cell c of ``clist``: adds its volumetric term to ``dm`` and slaves its rotation increment
     to its neighbourhood's (``kin[e, K_DTH]``, what the bond pass reads): a surface element's
     own moment balance misses its open faces (:mod:`dem.surface`)."""
     e = clist[c]
-    acc, rot = _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf)
+    acc, rot = _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, frac, status)
     dm[e] += acc
     kin[e, K_DTH] = rot * kinv[c]
 
@@ -226,7 +229,7 @@ def volumetric(kin, topo, el, dH, periodic, bf, dm, frac, status):
     for i in prange(kin.shape[0]):
         dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, frac, status)
     for c in prange(clist.shape[0]):
-        _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c)
+        _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c, frac, status)
 
 
 @njit(inline="always")
@@ -951,7 +954,8 @@ def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
                 dm[i] = _vol(i, kin, adj_ptr, adj_b, adj_nb, adj_f, adj_o, dH, periodic, bf, frac, status)
         if stable:  # the cells their bonds do not close (dem.surface)
             for c in range(clist.shape[0]):
-                _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c)
+                _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c, frac,
+                            status)
         if periodic or track_work or (frac and full):
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work,
                                      full, acc, tp, fr, frac, tnow)

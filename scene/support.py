@@ -28,9 +28,6 @@ def unsupported(scene, solver: str) -> list[SceneError]:
             out.append(SceneError("fracture of elastic-plastic materials is not supported yet (the plastic correction "
                                   "of the pair forces does not know unlinked pairs); use physics.fracture = false or "
                                   "physics.plasticity = \"off\"", "physics.fracture"))
-        if scene.dem.surface == "closed":
-            out.append(SceneError("fracture with dem.surface = \"closed\" is not supported yet (a break opens the "
-                                  "cells of both elements); use surface = \"bonded\"", "dem.surface"))
     return out
 
 

@@ -169,13 +169,17 @@ def test_kirsch_hole_hmh(kirsch):
 
 
 # --------------------------------------------------------------------------- the verify case (DEM)
+#: the closed-surface run's first break against the FEM at tiny size (R/d = 5): measured -3.25 %
+TINY_CLOSED_BAND = (-0.05, -0.015)
+
+
 def test_hole_initiation_case_tiny():
     """``hole-initiation`` at tiny size (R/d = 5; runs the DEM): the physics, two-sided. The loading
     is quasi-static (the dynamic first break equals the DEM's own static prediction to 0.1 %),
     the first break is in the first pair layer at the hole, next to where the FEM predicts it, at a
-    factor within a band about the measured value (hex-fitted -12.6 %, hex +6.5 % against the FEM:
-    the bonded surface's error, see docs/verification.md), and every crack runs perpendicular to
-    the load within 10 degrees (measured < 0.01)."""
+    factor within a band about the measured value (hex-fitted with the closed surface -3.25 %, hex
+    bonded +6.5 % against the FEM: the bonded surface's error, see docs/verification.md), and
+    every crack runs perpendicular to the load within 10 degrees."""
     from benchmarks import cases as C
 
     r = C.get("hole-initiation").run(size="tiny")
@@ -187,10 +191,8 @@ def test_hole_initiation_case_tiny():
         assert 0.0 < m[f"{pk}.first_break_depth_over_d"] <= 1.0      # at the hole, not elsewhere
         assert 0.0 <= m[f"{pk}.crack_angle_max_deg"] <= 10.0
         assert m[f"{pk}.n_cracks"] >= 1 and m[f"{pk}.crack_length_max_over_R"] >= 0.3
-    assert -0.16 <= m["hex-fitted.first_break_err"] <= -0.09
+    assert TINY_CLOSED_BAND[0] <= m["hex-fitted.first_break_err"] <= TINY_CLOSED_BAND[1]
     assert 0.03 <= m["hex.first_break_err"] <= 0.10
-    # the closed surface's elastic prediction (recorded: fracture refuses it): measured -3.3 % on hex-fitted
-    assert -0.05 <= m["hex-fitted.closed_static_err"] <= 0.0
 
 
 def test_first_layer_points():

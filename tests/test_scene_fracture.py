@@ -558,3 +558,16 @@ def test_kernel_coefficients_check_fails_on_a_wrong_coefficient():
             return c
     w = Wrong(3e6, 30e6)
     assert not np.allclose(kernel_form(w, *RNG_STATES), crit.value(*RNG_STATES), rtol=1e-6, atol=0)
+
+
+def test_dem_refuses_fracture_of_an_elastic_plastic_material():
+    """Acceptance 10: fracture with a model the DEM cannot run it with (plasticity) is refused,
+    naming physics.fracture, before anything is built; the closed surface is accepted."""
+    from benchmarks.dem_speed import bench_scene
+    from dem.simulation import Simulation
+    from scene.support import unsupported
+
+    with pytest.raises(SceneError) as e:
+        Simulation(bench_scene(100, plastic="idle", fracture=True))
+    assert e.value.path == "physics.fracture" and "elastic-plastic" in str(e.value)
+    assert unsupported(bench_scene(100, surface="closed", fracture=True), "dem") == []
