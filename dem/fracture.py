@@ -22,9 +22,13 @@ the pair's sigma and tau at breaking: ``tension`` when sigma >= |tau| (sigma > 0
 
 Energies (J, per bond in ``State.brk``): the elastic energy a break releases,
 ``S (sigma^2 / k_n + tau^2 / k_t) / 2`` before minus after (k_n = 1/(a_i + a_j) the pair's
-stiffness, k_t = its tangential one), and the friction dissipation ``S (tau_trial^2 - tau^2) /
-(2 k_t)`` of each slipping step, so that the bonds' internal work equals their stored energy plus
-these two.
+stiffness, k_t = its tangential one), and the friction dissipation of each slipping step, the
+carried tangential stress (trapezoid of last step's and this step's) times the step's slip
+``(|tau_trial| - mu_k |sigma|) / k_t``, so that the bonds' internal work of the stresses they
+carry equals their stored tangential energy plus the dissipation. (Until 2026-12-18 it was
+``S (tau_trial^2 - tau^2) / (2 k_t)``, with the bond work of the trial: consistent with each other
+but larger than the work of the forces applied by ``k_t Delta_slip^2 / 2`` per step, 3.4 x the
+input on a sliding block that chatters.)
 """
 from __future__ import annotations
 

@@ -257,7 +257,8 @@ def _criterion(ftab, f, sxx, syy, szz, sxy):
 
 
 @njit(inline="always")
-def _contact(b, s, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, tnow, dr):
+def _contact(b, s, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, tnow, dr,
+             t_old):
     """Fracture and the contact law of bond b (:mod:`dem.fracture`) after its pair law gave
     (``s_new``, ``t_new``): returns the (sigma, tau) the pair carries this step.
 
@@ -273,7 +274,9 @@ def _contact(b, s, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid
     ``k_t``: the pair's normal and tangential stiffness (stress per metre). A touching pair's
     normal motion (``dr`` this step) is damped viscously where the scene asks
     (``dem.contact_damping`` = zeta: the stress ``zeta/dt * fstr[b, 1] * dr``, never tension),
-    its dissipation recorded in ``brk``."""
+    its dissipation recorded in ``brk``. ``t_old``: the tangential stress it carried last step; a
+    slipping step dissipates ``S (t_old + tau) / 2`` times its slip ``(|tau_trial| - mu_k |sigma|) /
+    k_t`` (the trapezoid of the carried stress, as the bond work counts it)."""
     stt = status[b]
     f = fid[b]
     broke = False
@@ -316,9 +319,10 @@ def _contact(b, s, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid
         if abs(t_new) > cap:
             capk = muk * (-sc)
             tc = capk if t_new > 0.0 else -capk
-            brk[b, BR_SLIP] += (abs(t_new) - capk) / k_t
-            if not broke:
-                brk[b, BR_FRIC] += st * 0.5 * (t_new * t_new - tc * tc) / k_t
+            dsl = (abs(t_new) - capk) / k_t  # (the slip of this step)
+            brk[b, BR_SLIP] += dsl
+            if not broke:  # the carried stress (trapezoid, as the work) over the slip
+                brk[b, BR_FRIC] += st * 0.5 * (t_old + tc) * (dsl if tc > 0.0 else -dsl)
             status[b] = SLIP
         else:
             tc = t_new
@@ -382,15 +386,18 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
     work = 0.0
     if frac:
         # the work of what the pair carried over the step (an unlinked pair: its compressive part
-        # and its tangential trial; the slip's share is brk's friction dissipation, a break's the
-        # released energy); the elastic history s_new stays in bst
+        # and the tangential stress it carries, capped; the slip's share is brk's friction
+        # dissipation, a break's the released energy); the elastic history s_new stays in bst
+        unlinked = status[b] != LINKED
         if track_work:
-            so, sn = s_old, s_new
-            if status[b] != LINKED:
-                so, sn = min(s_old, 0.0), min(s_new, 0.0)
-            work = st * (0.5 * (so + sn) * dr + 0.5 * (t_old + t_new) * ds)
+            if unlinked:  # (its tangential part below, from the stress it carries)
+                work = st * 0.5 * (min(s_old, 0.0) + min(s_new, 0.0)) * dr
+            else:
+                work = st * (0.5 * (s_old + s_new) * dr + 0.5 * (t_old + t_new) * ds)
         s_new, t_new = _contact(b, s, i, j, bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, s_new, t_new, a,
-                                shear_scale * a, st, status, fid, fstr, ftab, brk, tnow, dr)
+                                shear_scale * a, st, status, fid, fstr, ftab, brk, tnow, dr, t_old)
+        if track_work and unlinked:
+            work += st * 0.5 * (t_old + t_new) * ds
         bst[b, BS_TAU] = t_new
     elif track_work:
         work = st * (0.5 * (s_old + s_new) * dr + 0.5 * (t_old + t_new) * ds)

@@ -145,9 +145,10 @@ def test_block_on_an_incline_sticks_below_the_static_friction_angle():
 
 
 @pytest.mark.xfail(strict=True, reason="measured: the sliding block's contacts chatter and separate (all 21 apart at "
-                   "times), acceleration 24 % above g (sin - mu_k cos), friction dissipation 6.2 x mu_k N slip; "
-                   "steady frictional sliding of the undamped elastic blocks is unstable here; contact damping "
-                   "0.05 / 0.2 / 0.5 gives 9.0 / 1.02 / 1.8 % and 4.2 / 5.7 / 9.2 x, still chattering")
+                   "times, 19 at the end: their normal stress is dominated by the elements' ringing mean-stress term, "
+                   "+-10 kPa against a 0.5 kPa preload; mu_s = mu_k gives the same), acceleration 20 % above g (sin - "
+                   "mu_k cos), friction dissipation 0.80 x mu_k N slip (contacts apart part of the time); contact "
+                   "damping 0.05 / 0.2 / 0.5 gave 9.0 / 1.02 / 1.8 % and still chattered")
 def test_block_on_an_incline_slides_at_the_closed_form_acceleration():
     """Acceptance 5 (slide): tan(35 deg) > mu_s: a = g (sin - mu_k cos) within 1 %, the friction
     dissipation mu_k N times the slip within 1 %."""
@@ -156,6 +157,23 @@ def test_block_on_an_incline_slides_at_the_closed_form_acceleration():
     r = incline_run(35.0)
     assert abs(r["a_fit"] / r["a_exact"] - 1.0) <= 0.01
     assert abs(r["friction"] / r["mu_N_slip"] - 1.0) <= 0.01
+
+
+def test_sliding_block_energy_balance():
+    """The energy the sliding block's contacts dissipate by friction (the carried stress over the
+    slip) plus its kinetic energy stays below the work gravity's tangential part does on it, and
+    closes it within 10 % over 2 ms (measured 0.956: the rest is elastic energy and the
+    contacts' normal motion). Before the accounting of 2026-12-18 the recorded friction alone was
+    3.4 x the input (it counted the trial's energy k_t slip^2 / 2 per step)."""
+    from benchmarks.cases_fracture import incline_run
+
+    r = incline_run(35.0)
+    sim = r["sim"]
+    blk = sim.model.mat_id == sim.scene.material_index("block")
+    m, J, v, w = 1.0 / sim.model.inv_m[blk], 1.0 / sim.model.inv_J[blk], sim.state.v[blk], sim.state.omega[blk]
+    ke = 0.5 * (m * (v[:, 0] ** 2 + v[:, 1] ** 2)).sum() + 0.5 * (J * w ** 2).sum()
+    w_in = m.sum() * sim.gravity[0] * r["x"][-1]
+    assert 0.9 <= (ke + r["friction"]) / w_in <= 1.0
 
 
 @pytest.mark.parametrize("crit_name", list(CRITERIA) + ["mc-no-cutoff"])
