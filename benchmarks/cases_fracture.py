@@ -365,9 +365,10 @@ def _friction_block(size):
                        "not yet built: the cyclic tangential loading at constant normal force (loop area)"])
 
 
-#: the sliding metrics are recorded, not gated: steady sliding chatters (measured: acceleration 24 %
-#: high, dissipation 6.2 x mu_k N slip; with dem.contact_damping 0.05 / 0.2 / 0.5: 9.0 / 1.02 / 1.8 %
-#: and 4.2 / 5.7 / 9.2 x; tests/test_dem_fracture.py holds them as a strict xfail)
+#: the sliding metrics are recorded, not gated: steady sliding chatters (measured: acceleration 20 %
+#: high, friction dissipation 0.80 x mu_k N slip, the contacts apart part of the time: up to all 21;
+#: with dem.contact_damping 0.05 / 0.2 / 0.5 the acceleration 9.0 / 1.02 / 1.8 % high, still
+#: chattering; tests/test_dem_fracture.py holds them as a strict xfail)
 FRICTION_TOL = {"stick.motion": ("<=", 1e-3)}
 
 register(Case("friction-block", "a block on a base across an unlinked Coulomb interface on an incline: sticks for "
