@@ -145,8 +145,8 @@ def test_block_on_an_incline_sticks_below_the_static_friction_angle():
 
 
 @pytest.mark.xfail(strict=True, reason="measured: the sliding block's contacts chatter and separate (all 21 apart at "
-                   "times, 19 at the end: their normal stress is dominated by the elements' ringing mean-stress term, "
-                   "+-10 kPa against a 0.5 kPa preload; mu_s = mu_k gives the same), acceleration 20 % above g (sin - "
+                   "times, 19 at the end: normal stress noise +-10 kPa against a 0.5 kPa preload, the rotations "
+                   "ringing at +-0.4 rad/s; mu_s = mu_k gives the same), acceleration 20 % above g (sin - "
                    "mu_k cos), friction dissipation 0.80 x mu_k N slip (contacts apart part of the time); contact "
                    "damping 0.05 / 0.2 / 0.5 gave 9.0 / 1.02 / 1.8 % and still chattered")
 def test_block_on_an_incline_slides_at_the_closed_form_acceleration():
