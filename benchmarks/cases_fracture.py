@@ -423,9 +423,7 @@ def first_layer_points(packing):
     packing = getattr(packing, "packing", packing)
     surf = packing.surface()
     b = np.flatnonzero(surf[packing.bi] | surf[packing.bj])
-    dx = packing.bond_vectors()[b]
-    n = dx / np.linalg.norm(dx, axis=1)[:, None]
-    return packing.x[packing.bi[b]] + packing.qi[b][:, None] * n, b
+    return bond_points(packing)[b], b
 
 
 def bond_points(packing):
