@@ -206,9 +206,34 @@ def fig_plastic_inclusion(a, c):
              "load-displacement, plastic zones and ep, DEM vs FEM (the inclusion outline in black)")]
 
 
+def fig_cracks(a, c):
+    """The crack pattern of each run of a fracture case (arrays ``<run>_crack_x``, ``_y``, ``_mode``):
+    the broken bonds' contact points coloured by mode, the disc's or the hole's outline in black."""
+    plt = _plt()
+    runs = [k[: -len("_crack_x")] for k in a if k.endswith("_crack_x")]
+    if not runs:
+        return []
+    prm = c.get("params", {})
+    fig, axs = plt.subplots(1, len(runs), figsize=(4.6 * len(runs), 4.4), squeeze=False)
+    th = np.linspace(0.0, 2 * math.pi, 361)
+    r0 = 0.5 * prm["D"] if "D" in prm else prm.get("R")
+    for ax, run in zip(axs[0], runs):
+        x, y, mode = a[f"{run}_crack_x"], a[f"{run}_crack_y"], a[f"{run}_crack_mode"]
+        for k, (lab, col) in enumerate((("tension", "tab:red"), ("shear", "tab:blue"),
+                                        ("compression-shear", "tab:green"))):
+            m = mode == k
+            if m.any():
+                ax.scatter(x[m], y[m], s=6, c=col, label=f"{lab} ({int(m.sum())})")
+        if r0:
+            ax.plot(r0 * np.cos(th), r0 * np.sin(th), "k-", lw=0.8)
+        ax.set_aspect("equal"), ax.set_title(f"{run}: {len(x)} broken bonds", fontsize=9), ax.legend(fontsize=7)
+    return [(f"{c['name']}_cracks.png", _png(fig), f"{c['name']}: broken bonds' contact points by mode at the end "
+             "of each run")]
+
+
 FIGS = {"plastic-hole": fig_plastic_hole, "plastic-inclusion": fig_plastic_inclusion, "isotropy": fig_isotropy,
         "poisson-range": fig_poisson, "lame": fig_lame, "kirsch": fig_kirsch,
-        "inclusion": fig_inclusion}
+        "inclusion": fig_inclusion, "hole-initiation": fig_cracks, "brazilian": fig_cracks}
 
 
 def field_maps(name, a):

@@ -57,16 +57,20 @@ class Initiation:
 
     def factors(self) -> np.ndarray:
         """Per point, the load factor at which the criterion is met there (inf: never)."""
-        r = self.ratio
-        with np.errstate(divide="ignore"):
-            return np.where(r > 0.0, 1.0 / np.where(r > 0.0, r, 1.0), np.inf)
+        from scene.fracture import factor_of_ratio
+
+        return factor_of_ratio(self.ratio)
 
 
 def check_homogeneous(criterion, stress, rtol: float = 1e-12) -> float:
     """The largest relative departure of ``f(2 s)`` from ``2 f(s)`` and of ``f(s / 2)`` from
     ``f(s) / 2`` over the stresses ``stress`` (n, 4: sxx, syy, sxy, szz), relative to the largest
     ``|f|``; raises ValueError above ``rtol`` (the prediction ``1 / f`` would be wrong)."""
-    s = np.asarray(stress, float)
+    return _homogeneity(criterion, np.asarray(stress, float), rtol)[0]
+
+
+def _homogeneity(criterion, s, rtol: float = 1e-12):
+    """(the departure of :func:`check_homogeneous`, raising above ``rtol``; the ratios f(s))."""
     f = _ratio(criterion, s)
     scale = max(float(np.max(np.abs(f))), 1e-300)
     err = max(float(np.max(np.abs(_ratio(criterion, 2.0 * s) - 2.0 * f))),
@@ -74,7 +78,7 @@ def check_homogeneous(criterion, stress, rtol: float = 1e-12) -> float:
     if err > rtol:
         raise ValueError(f"criterion {criterion.describe()!r} is not positively homogeneous of degree one in the "
                          f"stress (relative departure {err:.3g} > {rtol:g}): its first-break factor is not 1 / f")
-    return err
+    return err, f
 
 
 def _ratio(criterion, s):
@@ -95,8 +99,7 @@ def initiation_from_stress(stress, criterion, points=None, unit_factor: float = 
     if not (np.isfinite(uf) and uf > 0.0):
         raise ValueError(f"unit_factor must be a finite number > 0, got {unit_factor!r}")
     s1 = s / uf
-    check_homogeneous(criterion, s1)
-    f = _ratio(criterion, s1)
+    f = _homogeneity(criterion, s1)[1]
     pts = np.full((len(s), 2), np.nan) if points is None else np.asarray(points, float).reshape(len(s), 2)
     k = int(np.argmax(f))
     if not f[k] > 0.0:

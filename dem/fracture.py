@@ -69,9 +69,36 @@ def bond_tables(scene, packing, mat_id, mass, k_n, St):
         sel = fid == r
         if fr is not None and fr.weibull is not None:
             fstr[sel, 0] = fr.weibull.factors(int(sel.sum()))
+        if fr is not None and fr.energy is not None:   # strength from G_c at each bond's length
+            E_eff = min(_plane_modulus(scene.materials[m], scene.physics.plane) for m in (a, b))
+            fstr[sel, 0] *= fr.energy_factors(E_eff, np.linalg.norm(packing.bond_vectors()[sel], axis=1))
         if scene.pair_state(a, b) == "unlinked":
             status0[sel] = SEPARATED
+    status0[crossing(packing, scene.cracks)] = SEPARATED
     return np.ascontiguousarray(fid, np.int32), fstr, ftab, status0
+
+
+def _plane_modulus(mat, plane):
+    """E' of a material: E in plane stress, E / (1 - nu^2) in plane strain."""
+    return mat.E if plane == "stress" else mat.E / (1.0 - mat.nu ** 2)
+
+
+def crossing(packing, cracks) -> np.ndarray:
+    """The bonds whose centre-to-centre segment crosses one of the segments ``cracks``
+    (((x0, y0), (x1, y1)), ...; ``scene.cracks``): they start apart (``SEPARATED``), an initial crack
+    whose faces touch again when pressed. A bond that only touches a crack's end point counts."""
+    x = packing.x
+    pi, pj = x[packing.bi], x[packing.bi] + packing.bond_vectors()
+    out = np.zeros(packing.n_bonds, bool)
+
+    def side(o, a, b):   # the sign of the cross product (a - o) x (b - o)
+        return np.sign((a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1])
+                       - (a[..., 1] - o[..., 1]) * (b[..., 0] - o[..., 0]))
+
+    for a, b in cracks:
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        out |= (side(a, b, pi) * side(a, b, pj) <= 0) & (side(pi, pj, a) * side(pi, pj, b) <= 0)
+    return out
 
 
 def pair_stress(sim, bonds=None):

@@ -19,6 +19,8 @@ Scene-file form, per material or interface::
     fracture = {criterion = "drucker-prager", tensile = 3e6, compressive = 30e6}
     fracture = {criterion = "mohr-coulomb", cohesion = 5e6, friction_angle = 30, tension_cutoff = 2e6,
                 weibull = {modulus = 10, seed = 1}}
+    fracture = {criterion = "hmh", sigma_c = 5e6, fracture_energy = 20.0}   # sigma_c per bond from
+                                                                           # G_c (J/m^2): Fracture
     friction = 0.5          # or {law = "coulomb", mu_static = 0.5, mu_kinetic = 0.4}
 """
 from __future__ import annotations
@@ -65,6 +67,14 @@ def _path_stress(path: str):
             "shear": (0.0, 0.0, 0.0, 1.0)}[path]
 
 
+def factor_of_ratio(f):
+    """The load factor 1 / f at which a state of criterion ratio ``f`` breaks (inf where f <= 0:
+    never), elementwise (the criteria are positively homogeneous of degree one)."""
+    f = np.asarray(f, dtype=float)
+    with np.errstate(divide="ignore"):
+        return np.where(f > 0.0, 1.0 / np.where(f > 0.0, f, 1.0), np.inf)
+
+
 @dataclass(frozen=True)
 class Criterion:
     """Base class of the bond fracture criteria (see the module docstring)."""
@@ -101,10 +111,7 @@ class Criterion:
     def load_factor(self, sxx, syy, szz, sxy):
         """The factor l > 0 with value(l * stress) = 1 (inf where the state never breaks).
         Exact: f is positively homogeneous of degree one (module docstring)."""
-        f = np.asarray(self.value(sxx, syy, szz, sxy), dtype=float)
-        with np.errstate(divide="ignore"):
-            lam = np.where(f > 0.0, 1.0 / np.where(f > 0.0, f, 1.0), np.inf)
-        return _out(lam)
+        return _out(factor_of_ratio(self.value(sxx, syy, szz, sxy)))
 
     def load_factor_bisect(self, sxx, syy, szz, sxy, lam_max: float = 1e12, rtol: float = 1e-13) -> float:
         """The same load factor found by bisection on ``value`` alone (scalar stresses; a check of
@@ -327,10 +334,22 @@ class Weibull:
 
 @dataclass(frozen=True)
 class Fracture:
-    """A bond fracture law: a criterion, with or without Weibull scatter of its strength."""
+    """A bond fracture law: a criterion, with or without Weibull scatter of its strength.
+
+    ``energy`` (``fracture_energy``, J/m^2, optional): the strength from a fracture energy G_c
+    instead of a fixed stress. A criterion of fixed strength gives the DEM a toughness that scales
+    like sigma_c sqrt(d) (the first intact pair at a crack tip sits about d / 2 from it), so a
+    cracked body's strength falls with the resolution. With ``energy``, each bond's strengths are
+    all scaled (at the criterion's own ratios) so that its uniaxial tensile strength is
+
+        sigma_t(L) = sqrt(E' G_c / (pi L))      (E' = E plane stress, E / (1 - nu^2) plane strain),
+
+    L the bond's length: the stress K_I / sqrt(2 pi r) of a crack tip of toughness
+    K_I = sqrt(E' G_c) at r = L / 2. The criterion's own strengths then set only its shape."""
 
     criterion: Criterion
     weibull: Weibull | None = None
+    energy: float | None = None
 
     def __post_init__(self):
         if not isinstance(self.criterion, Criterion):
@@ -342,8 +361,18 @@ class Fracture:
         """n factors on the strength of n bonds: the Weibull factors, or ones without scatter."""
         return self.weibull.factors(n) if self.weibull is not None else np.ones(int(n))
 
+    def energy_factors(self, E_eff, length) -> np.ndarray:
+        """Per bond, the factor on the criterion's strengths that makes its uniaxial tensile
+        strength sqrt(E' G_c / (pi L)) (class docstring); ones without ``energy``. ``E_eff``: E'
+        (Pa, per bond or one), ``length``: the bonds' lengths L (m)."""
+        L = np.asarray(length, float)
+        if self.energy is None:
+            return np.ones(L.shape)
+        return np.sqrt(np.asarray(E_eff, float) * self.energy / (math.pi * L)) / self.criterion.strength("tension")
+
     def describe(self) -> str:
-        return self.criterion.describe() + (f", {self.weibull.describe()}" if self.weibull else "")
+        out = self.criterion.describe() + (f", {self.weibull.describe()}" if self.weibull else "")
+        return out + (f", strength from G_c = {self.energy:.4g} J/m^2" if self.energy is not None else "")
 
 
 def _table(spec, path: str, what: str) -> dict:
@@ -371,7 +400,10 @@ def make_fracture(spec, path: str) -> Fracture:
     if cls is None:
         raise SceneError(f"unknown criterion {_fmt(name)}; allowed: {sorted(CRITERIA)}", f"{path}.criterion")
     weibull = spec.pop("weibull", None)
-    _no_unknown(spec, set(cls.keys) | set(cls.optional) | {"criterion", "weibull"}, path,
+    energy = spec.pop("fracture_energy", None)
+    if energy is not None:
+        energy = check_number(energy, f"{path}.fracture_energy", lo=0.0)
+    _no_unknown(spec, set(cls.keys) | set(cls.optional) | {"criterion", "weibull", "fracture_energy"}, path,
                 f" for criterion {name!r}")
     for key in cls.keys:
         if key not in spec:
@@ -383,7 +415,7 @@ def make_fracture(spec, path: str) -> Fracture:
         if "modulus" not in w:
             raise SceneError("required: the Weibull modulus m > 0", f"{path}.weibull.modulus")
         weibull = Weibull(**Weibull.check_values(w, f"{path}.weibull"))
-    return Fracture(crit, weibull)
+    return Fracture(crit, weibull, energy)
 
 
 @dataclass(frozen=True)

@@ -212,19 +212,44 @@ class Rectangle(Shape):
 
 @dataclass(frozen=True)
 class Disc(Shape):
+    """A disc. Its boundary is one part, ``outer``, unless ``arcs`` names its pieces: a list of
+    ``(name, t0, t1)`` (degrees, counter-clockwise) that follow each other (each starts where the
+    one before ends) and go once round (the last ends at the first's t0 + 360), e.g. loading strips
+    and free arcs for a Brazilian test."""
+
     center: tuple
     radius: float
+    arcs: tuple = ()
     kind = "disc"
 
     def __post_init__(self):
         check_number(self.radius, "geometry.radius", lo=0.0)
+        if not self.arcs:
+            return
+        names = [a[0] for a in self.arcs]
+        for k, (name, t0, t1) in enumerate(self.arcs):
+            if name in names[:k]:
+                raise SceneError(f"arc name {name!r} is used twice", f"geometry.arcs[{k}][0]")
+            if not t1 > t0:
+                raise SceneError(f"arc {name!r} goes from {t0:g} to {t1:g} degrees: t1 must exceed t0",
+                                 f"geometry.arcs[{k}][2]")
+            if k and abs(t0 - self.arcs[k - 1][2]) > 1e-9:
+                raise SceneError(f"arc {name!r} starts at {t0:g} degrees, where the one before ends at "
+                                 f"{self.arcs[k - 1][2]:g}: the arcs must follow each other", f"geometry.arcs[{k}][1]")
+        end, start = self.arcs[-1][2], self.arcs[0][1]
+        if abs(end - start - 360.0) > 1e-9:
+            raise SceneError(f"the arcs end at {end:g} degrees: they must go once round, to {start + 360.0:g} "
+                             f"(the first's start + 360)", f"geometry.arcs[{len(self.arcs) - 1}][2]")
 
     @property
     def parts(self):
-        return {"outer": Arc(self.center, self.radius, 0.0, 2 * math.pi)}
+        if not self.arcs:
+            return {"outer": Arc(self.center, self.radius, 0.0, 2 * math.pi)}
+        return {name: Arc(self.center, self.radius, math.radians(t0), math.radians(t1))
+                for name, t0, t1 in self.arcs}
 
     def loop_parts(self):
-        return [["outer"]]
+        return [[a[0] for a in self.arcs] or ["outer"]]
 
     def contains(self, xy, tol=0.0):
         xy = np.atleast_2d(xy)
@@ -534,7 +559,7 @@ def make_shape(spec: dict, path: str = "geometry") -> Shape:
     kind = spec.pop("kind", None)
     keys = {
         "rectangle": {"x0": 0.0, "y0": 0.0, "x1": None, "y1": None},
-        "disc": {"center": (0.0, 0.0), "radius": None},
+        "disc": {"center": (0.0, 0.0), "radius": None, "arcs": ()},
         "annulus": {"center": (0.0, 0.0), "inner_radius": None, "outer_radius": None, "theta": (0.0, 360.0)},
         "plate_with_hole": {"width": None, "height": None, "radius": None, "center": (0.0, 0.0), "quarter": False},
         "polygon": {"vertices": None, "holes": (), "edge_names": ()},
@@ -556,6 +581,16 @@ def make_shape(spec: dict, path: str = "geometry") -> Shape:
             if not isinstance(val, (list, tuple)) or len(val) != 2:
                 raise SceneError(f"expected [t0, t1] in degrees, got {val!r}", f"{path}.theta")
             val = (check_number(val[0], f"{path}.theta[0]"), check_number(val[1], f"{path}.theta[1]"))
+        elif key == "arcs":
+            if not isinstance(val, (list, tuple)):
+                raise SceneError("expected a list of [name, t0, t1] (degrees)", f"{path}.arcs")
+            arcs = []
+            for k, a in enumerate(val):
+                if not isinstance(a, (list, tuple)) or len(a) != 3 or not isinstance(a[0], str) or not a[0]:
+                    raise SceneError(f"expected [name, t0, t1] (a name, then degrees), got {a!r}", f"{path}.arcs[{k}]")
+                arcs.append((a[0], check_number(a[1], f"{path}.arcs[{k}][1]"),
+                             check_number(a[2], f"{path}.arcs[{k}][2]")))
+            val = tuple(arcs)
         elif key == "quarter":
             if not isinstance(val, bool):
                 raise SceneError(f"expected true or false, got {val!r}", f"{path}.quarter")

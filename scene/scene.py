@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError
+from .errors import SceneError, check_point
 from .fracture import Fracture, Friction, Interface, make_interface, weaker
 from .geometry import Region, Shape, make_shape
 from .loading import LoadingProgramme, make_bc
@@ -39,6 +39,7 @@ class Scene:
     name: str = "scene"
     material: str = ""               # name of the domain's material ("" = the first)
     interfaces: tuple = ()           # of Interface: bonds between two named materials
+    cracks: tuple = ()               # of ((x0, y0), (x1, y1)): initial cracks (DEM; bonds crossing start apart)
 
     def __post_init__(self):
         if not self.materials:
@@ -73,11 +74,21 @@ class Scene:
             if not dom.buffer(h).contains(reg.shape.to_shapely()):
                 raise SceneError(f"region {reg.name!r} extends outside the domain", f"regions[{k}]")
         self._check_interfaces(names)
+        self._check_cracks()
         if self.physics.fracture and not self.can_break:
             raise SceneError("fracture is on but nothing can break or touch: no material and no interface "
                              "has a fracture criterion and no interface is unlinked; give a material "
                              "'fracture' table (or an [[interfaces]] entry), or set physics.fracture = false",
                              "physics.fracture")
+
+    def _check_cracks(self):
+        object.__setattr__(self, "cracks", tuple(self.cracks))
+        for k, (a, b) in enumerate(self.cracks):
+            if math.dist(a, b) <= 0.0:
+                raise SceneError(f"the crack from {list(a)} to {list(b)} has no length", f"cracks[{k}].to")
+            if not self.physics.fracture:
+                raise SceneError("initial cracks need physics.fracture = true (the pairs across a crack are "
+                                 "unlinked contacts)", f"cracks[{k}]")
 
     def _check_interfaces(self, names):
         object.__setattr__(self, "interfaces", tuple(self.interfaces))
@@ -232,7 +243,8 @@ def _tables(value, path: str) -> list:
     return value
 
 
-_TOP_KEYS = {"scene", "physics", "materials", "geometry", "regions", "interfaces", "bc", "loading", "dem", "fem"}
+_TOP_KEYS = {"scene", "physics", "materials", "geometry", "regions", "interfaces", "cracks", "bc", "loading", "dem",
+             "fem"}
 
 
 def scene_from_dict(d: dict, base_dir: Path | None = None) -> Scene:
@@ -289,6 +301,17 @@ def scene_from_dict(d: dict, base_dir: Path | None = None) -> Scene:
     interfaces = tuple(make_interface(t, f"interfaces[{k}]")
                        for k, t in enumerate(_tables(d.get("interfaces"), "interfaces")))
 
+    cracks = []
+    for k, c in enumerate(_tables(d.get("cracks"), "cracks")):
+        c = dict(c)
+        for key in ("from", "to"):
+            if key not in c:
+                raise SceneError("a crack needs 'from' and 'to' ([x, y], m)", f"cracks[{k}].{key}")
+        ends = tuple(check_point(c.pop(key), f"cracks[{k}].{key}") for key in ("from", "to"))
+        if c:
+            raise SceneError("unknown key; allowed: ['from', 'to']", f"cracks[{k}].{sorted(c)[0]}")
+        cracks.append(ends)
+
     bcs = tuple(make_bc(b, set(shape.parts), f"bc[{k}]", shape.periodic)
                 for k, b in enumerate(_tables(d.get("bc"), "bc")))
 
@@ -303,7 +326,8 @@ def scene_from_dict(d: dict, base_dir: Path | None = None) -> Scene:
     fem = settings_from_dict(FemSettings, _table(d.get("fem"), "fem"), "fem")
     if fem.mesh_file and base_dir is not None and not Path(fem.mesh_file).is_absolute():
         fem = replace(fem, mesh_file=str(Path(base_dir) / fem.mesh_file))
-    return Scene(shape, tuple(mats), bcs, tuple(regions), loading, physics, dem, fem, name, dom_mat, interfaces)
+    return Scene(shape, tuple(mats), bcs, tuple(regions), loading, physics, dem, fem, name, dom_mat, interfaces,
+                 tuple(cracks))
 
 
 def load_scene(path, edit=None) -> Scene:

@@ -72,8 +72,8 @@ def ignored(scene, solver: str) -> list[str]:
     out, ph = [], scene.physics
     if solver == "fem":
         if ph.fracture:
-            out.append("physics.fracture is true: the FEM ignores fracture, friction and interfaces (it solves the "
-                       "unbroken elastic(-plastic) body)")
+            out.append("physics.fracture is true: the FEM ignores fracture, friction, interfaces and cracks (it "
+                       "solves the unbroken elastic(-plastic) body)")
         if ph.gravity != (0.0, 0.0):
             out.append(f"physics.gravity = [{ph.gravity[0]:g}, {ph.gravity[1]:g}] m/s^2: the FEM ignores gravity "
                        "(no body force); the DEM applies it")
