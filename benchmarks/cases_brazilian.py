@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .cases_fracture import KERNEL, bond_points, crack_branches, pair_ratio
+from . import cases_fracture as _F  # (attributes read at run time: whichever of the two is imported first)
 from .registry import Case, phase, register
 
 #: the disc (m), the strip and pin half-angles (deg), the rock (Pa, kg/m^3) and its strength:
@@ -124,21 +124,21 @@ def brazilian_run(D_over_d=40, res=None, slow_transits=200.0, pre=0.5, top=1.6, 
         res = fem.solve(sc0)
     pk = make_packing(sc0)
     crit = sc0.materials[0].fracture.criterion
-    ini = initiation_factor(res, crit, bond_points(pk))
+    ini = initiation_factor(res, crit, _F.bond_points(pk))
     lam = ini.factor
     mat = sc0.materials[0]
     transit = D / math.sqrt(mat.p_wave_modulus("stress") / mat.rho)
     prog = (("ramp", 10 * transit, pre * lam), ("hold", 10 * transit),
             ("ramp", slow_transits * transit * (top - pre), top * lam))
     sc = brazilian_scene(D_over_d, prog, tension=DISC["tension"] * dem_tension_scale)
-    sim = Simulation(sc, packing=pk, kernel=KERNEL)
+    sim = Simulation(sc, packing=pk, kernel=_F.KERNEL)
     t_end, t_hold = sim.scene.loading.duration, 20 * transit
     t_first, lam_dem, lam_split, snap, frac = None, None, None, None, 0.0
     while sim.state.t < t_end - 0.5 * sim.dt:
         n = chunk if snap is not None else max(1, min(chunk, int(math.ceil((t_hold - sim.state.t) / sim.dt - 1e-9))))
         sim.advance(n)
         if snap is None and sim.state.t >= t_hold - 0.5 * sim.dt:
-            snap = pair_ratio(sim, crit) / (pre * lam)      # the DEM's ratio per bond at unit load
+            snap = _F.pair_ratio(sim, crit) / (pre * lam)      # the DEM's ratio per bond at unit load
         brk = sim.state.brk[:, BR_T] >= 0.0
         if t_first is None and brk.any():
             t_first = float(sim.state.brk[brk, BR_T].min())
@@ -169,7 +169,7 @@ def brazilian_metrics(o, prefix, thickness):
     P = strip_force(lam_peak, thickness)
     near = np.abs(c["x"]) <= 0.1 * D
     xb = np.array([c["x"][0], c["y"][0]])
-    br = crack_branches(o["sim"].packing, c["bond"])
+    br = _F.crack_branches(o["sim"].packing, c["bond"])
     m.update({
         f"{prefix}.lam_dem": o["lam_dem"],
         f"{prefix}.first_break_err": o["lam_dem"] / o["lam_fem"] - 1.0,
