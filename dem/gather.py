@@ -5,6 +5,12 @@ from .jit import njit
 from .model import AF_Q, AF_SIGN, BC_ST
 from .state import BF_FX, BF_FY, BF_NX, BF_NY, BS_SIG, BS_TAU
 
+#: the antisymmetric part w of ``T^-1 R`` that :func:`average_stress` moves onto the external face
+#: (:data:`dem.surface.MOMENT_TO_FACE`) is gated smoothly, ``w^3 / (w^2 + w0^2)`` with ``w0`` this
+#: fraction of ``|T^-1 R|``: the round-off of the single-precision bond constants (about 1e-7 of the
+#: stress in the patch tests) is left out, and no w is missed by more than ``w0 / 2``
+ANTISYM_NOISE = 1e-6
+
 
 @njit(inline="always")
 def gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, plastic, Mi, mt, bst):
@@ -98,6 +104,11 @@ def average_stress(i, r, fax, fay, fixm, Vinv, cslot, tinv, qn):
     gxy = a * Rxy + e * Ryy
     gyx = e * Rxx + b * Ryx
     w = gyx - gxy
+    gxx = a * Rxx + e * Ryx
+    gyy = e * Rxy + b * Ryy
+    # the round-off gate (ANTISYM_NOISE): w^3 / (w^2 + w0^2)
+    den = w * w + ANTISYM_NOISE * ANTISYM_NOISE * (gxx * gxx + gyy * gyy + gxy * gxy + gyx * gyx)
+    wg = w * w * w / den if den > 0.0 else 0.0
     # (the sums in the old order: with C = 0, dem.surface.MOMENT_TO_FACE off, bit-identical to sym(G))
-    return (a * Rxx + e * Ryx - w * tinv[c, 3], e * Rxy + b * Ryy - w * tinv[c, 4],
-            0.5 * (a * Rxy + e * Ryy + e * Rxx + b * Ryx) - w * tinv[c, 5])
+    return (gxx - wg * tinv[c, 3], gyy - wg * tinv[c, 4],
+            0.5 * (a * Rxy + e * Ryy + e * Rxx + b * Ryx) - wg * tinv[c, 5])

@@ -26,9 +26,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from scene import SceneError
+from scene.constraints import prescribed
 
 from .fracture import bond_tables
-from .packing import Packing
+from .packing import Packing, part_elements
 from .surface import build_surface, volumetric_amplification
 
 # bcon[b]: 1/(q_i hG_i + q_j hG_j), q_i cG_i, q_j cG_j, q_i, q_j, S_t
@@ -243,6 +244,20 @@ class Model:
         return float(np.min(np.minimum(0.35 * r / csb, 1.4 * r / cpb))) / (1.0 + damping_local)
 
 
+def supported_elements(scene, packing: Packing) -> np.ndarray:
+    """(N,) bool: the elements on a boundary part with a prescribed displacement or velocity
+    component (:func:`scene.constraints.prescribed`); :data:`dem.surface.MOMENT_TO_FACE` leaves
+    their cells out."""
+    out = np.zeros(packing.n, bool)
+    if scene.geometry.periodic:
+        return out
+    parts = part_elements(packing, scene.geometry)
+    for bc in scene.bcs:
+        if bc.part in parts and prescribed(bc):
+            out[parts[bc.part]] = True
+    return out
+
+
 def build_model(scene, packing: Packing) -> Model:
     phys, dem = scene.physics, scene.dem
     t = phys.thickness
@@ -290,7 +305,8 @@ def build_model(scene, packing: Packing) -> Model:
         raise SceneError(f"dem.surface = 'closed' needs the many-body model with the stable mean-stress scheme, got "
                          f"model {dem.model!r}, mean_stress {dem.mean_stress!r}; use surface = 'bonded'",
                          "dem.surface")
-    surface, tg, own = build_surface(packing, t, V, Keff, enabled=closed, mat_id=ids)
+    supported = supported_elements(scene, packing) if closed else None
+    surface, tg, own = build_surface(packing, t, V, Keff, enabled=closed, mat_id=ids, supported=supported)
     # volumetric weights: the paper's K_eff q S / (V r0) on closed cells; on the cells their bonds do
     # not close (dem.surface) none in adj_f, and in adj_t, in double precision (they can be large and
     # of both signs), the least-squares weight w = K_eff (q S / r0) T^-1 n_dir split into its part along

@@ -82,18 +82,18 @@ CLOSED_RTOL = 1e-6
 #: fixed distance from its face and gains from it. 0 (the face only where the bonds alone cannot
 #: fix the stress, SINGULAR) is the choice the suite's figures were measured with.
 QE_SCALE = 0.0
-#: move the moment that the slaved rotation leaves unbalanced onto the external face (research
-#: switch, off): the average stress becomes ``T^-1 (R + n_e (x) g)`` with g the force of least norm
+#: move the moment that the slaved rotation leaves unbalanced onto the external face (on since
+#: 2026-12-18): the average stress becomes ``T^-1 (R + n_e (x) g)`` with g the force of least norm
 #: that makes it symmetric, instead of ``sym(T^-1 R)``, so ``T sigma = R + n_e (x) g`` and the rows
 #: of R along the face (the lattice-row sums across the cuts that end in free open cells) are kept.
 #: Measured (tests/test_surface_statics.py, clamped block, closed): interior-row identity 0.5-1.1 %
-#: off -> <= 1.2e-7 (hex) and <= 5.7e-8 (square), rollers and columns unchanged (<= 6.5e-8); but
-#: the patch tests' round-off (tests/test_dem_surface.py, strain 3e-7) rises, hex biaxial plane
-#: stress surface 8.1e-7 -> 1.03e-6 (over their 1e-6), hex uniaxial plane stress 6.6e-7 -> 8.5e-7:
-#: the noise in the antisymmetric part of T^-1 R, discarded by sym(), now enters the stress; and
-#: the supported row's x share moves from 0.589 to 0.670 (hex) / 0.573 to 0.643 (square). Lame and Kirsch
-#: figures not measured with it.
-MOMENT_TO_FACE = False
+#: off -> <= 1.2e-7 (hex) and <= 5.7e-8 (square), rollers and columns unchanged (<= 6.5e-8). Only
+#: free surface cells take it (see :func:`build_surface`), and the antisymmetric part is gated at
+#: the round-off of the single-precision constants (:data:`dem.gather.ANTISYM_NOISE`), which keeps
+#: the patch tests (tests/test_dem_surface.py) as they were (hex biaxial plane stress surface 8.1e-7;
+#: 1.03e-6 ungated). The supported row's x share moves from 0.589 to 0.670 (hex) / 0.573 to 0.643
+#: (square). docs/model.md has the cases' figures with it.
+MOMENT_TO_FACE = True
 #: smallest eigenvalue of T_i / V below which the volumetric gradient also uses the face
 SINGULAR = 0.05
 #: smallest eigenvalue of T_i / V over the bonds to an element's own material for which an
@@ -130,14 +130,15 @@ def closure(packing, thickness, bonds=None):
     return T, A
 
 
-def build_surface(packing, thickness, V, Keff, enabled=True, mat_id=None):
+def build_surface(packing, thickness, V, Keff, enabled=True, mat_id=None, supported=None):
     """The :class:`Surface` bundle, the volumetric-weight matrices of the corrected elements and
     which of them fit their gradient to their own material only: ``(surface, Tg_inv, own)`` with
     ``Tg_inv`` (M, 3) [xx, yy, xy], row c the inverse the volumetric gradient of element
     ``clist[c]`` uses, and ``own`` (M,) bool: that inverse is of T over the element's bonds to
     elements of its own material (``mat_id``; see :data:`OWN_FIT_MIN`), whose weights are the only
     ones in its fit. ``enabled`` false (``dem.surface = "bonded"``, the paper's formulas): no
-    element is corrected."""
+    element is corrected. ``supported`` (N,) bool: the elements on supported parts, whose cells keep
+    ``sym(T^-1 R)`` under :data:`MOMENT_TO_FACE`."""
     n = packing.n
     if not enabled:
         z = np.zeros((0, 3))
@@ -175,6 +176,14 @@ def build_surface(packing, thickness, V, Keff, enabled=True, mat_id=None):
     u = np.divide(np.column_stack([pv[:, 1], -pv[:, 0]]), p2[:, None], out=np.zeros_like(pv),
                   where=p2[:, None] > 0)
     C = np.column_stack([pv[:, 0] * u[:, 0], pv[:, 1] * u[:, 1], 0.5 * (pv[:, 0] * u[:, 1] + pv[:, 1] * u[:, 0])])
+    # only a free surface cell takes the moment onto its face: an interior cell whose bonds do not
+    # close (next to a fitted material interface) has no external face, and a supported cell's face
+    # carries the support's reaction (moving it there too took the soft inclusion's first outer layer
+    # from 4.73 % to 6.06 % off the FEM (interior cells), its surface layer from 1.85 % to 2.01 % and
+    # Kirsch's from 2.86 % to 3.19 % (supported cells); measured 2026-12-18)
+    C[~packing.surface()[clist]] = 0.0
+    if supported is not None:
+        C[supported[clist]] = 0.0
     tinv = np.column_stack([tinv, C if MOMENT_TO_FACE else np.zeros_like(C)])
     Tg = np.where(weak[:, None, None], Te, Tc)
     own = np.zeros(len(clist), bool)

@@ -146,16 +146,15 @@ def row_errors(sim, comps=(1,), **kw):
 
 
 #: with ``surface = "closed"`` the rotations of open cells are slaved to their neighbourhood
-#: (dem.surface), so their moment is not balanced and ``sym(T^-1 R)`` is not ``T^-1 R``: the rows
-#: whose ends are free open cells (the clamped block) miss by up to 1.1 % (measured at the final
-#: surface commit; 1.1 % square, 0.7 % hex, all in (T sigma)_yx of the row-end cells, re-measured);
-#: the identity holds for rows without such cells (the rollers block). dem.surface.MOMENT_TO_FACE
-#: makes it exact (test_moment_to_face_makes_clamped_rows_exact) but is off (patch-test round-off);
-#: the supported row's x share is 0.589 (hex) / 0.573 (square) of the reaction, not 1/2
-SLAVED = "measured up to 1.1 %: rows with free open cells at their ends, slaved rotations (dem.surface)"
-CASES = [pytest.param(pk, sf, sup, marks=pytest.mark.xfail(strict=True, reason=SLAVED))
-         if (sf, sup) == ("closed", "clamped") else (pk, sf, sup)
-         for pk in ("hex", "square") for sf in ("bonded", "closed") for sup in ("rollers", "clamped")]
+#: (dem.surface), so their moment is not balanced and ``sym(T^-1 R)`` is not ``T^-1 R``: without
+#: dem.surface.MOMENT_TO_FACE (on since 2026-12-18) the rows whose ends are free open cells (the
+#: clamped block) missed by up to 1.1 % (square; 0.7 % hex, in (T sigma)_yx of the row-end cells);
+#: with it every interior row holds to <= 1.2e-7 (test_moment_to_face_makes_clamped_rows_exact
+#: shows the miss without it). The supported row's x share is then 0.670 (hex) / 0.643 (square) of
+#: the reaction, not 1/2 (0.589 / 0.573 without)
+SLAVED = ("measured 0.670 (hex) / 0.643 (square) of the x reaction in the supported row, not 1/2: the moment of "
+          "the slaved rotations of its open cells goes to their external face (dem.surface.MOMENT_TO_FACE)")
+CASES = [(pk, sf, sup) for pk in ("hex", "square") for sf in ("bonded", "closed") for sup in ("rollers", "clamped")]
 
 
 @pytest.mark.parametrize("packing,surface,supports", CASES)
@@ -223,17 +222,21 @@ def test_statics_check_fails_on_broken_input(broken):
 
 @pytest.mark.parametrize("packing", ["hex", "square"])
 def test_moment_to_face_makes_clamped_rows_exact(packing, monkeypatch):
-    """With :data:`dem.surface.MOMENT_TO_FACE` (off by default) the free open cells at the row
-    ends put the moment that their slaved rotation leaves unbalanced onto their external face
-    (normal along x), so ``T sigma`` keeps R's y row and every interior row of the clamped block
-    gives the reaction to 1e-6 (measured <= 1.2e-7 hex, <= 5.7e-8 square; 0.5-1.1 % without)."""
+    """:data:`dem.surface.MOMENT_TO_FACE` (on by default) puts the moment that the slaved rotation
+    of the free open cells at the row ends leaves unbalanced onto their external face (normal along
+    x), so ``T sigma`` keeps R's y row and every interior row of the clamped block gives the
+    reaction to 1e-6 (measured <= 1.2e-7 hex, <= 5.7e-8 square). Without it the rows miss by
+    0.5-1.1 %: the check fails."""
     import dem.surface
 
-    monkeypatch.setattr(dem.surface, "MOMENT_TO_FACE", True)
-    sim = Simulation(statics_scene(packing, "closed", "clamped"))
-    sim.run()
-    assert sim.unbalanced_ratio < 1e-8
-    assert np.abs(sim.model.surface.tinv[:, 3:]).max() > 0.1  # the switch took effect
-    err = row_errors(sim, (0, 1))
-    print(f"{packing} closed clamped, moment to face: row errors {np.array2string(err, precision=2)}")
-    assert len(err) >= 7 and err.max() <= TOL
+    errs = {}
+    for on in (True, False):
+        monkeypatch.setattr(dem.surface, "MOMENT_TO_FACE", on)
+        sim = Simulation(statics_scene(packing, "closed", "clamped"))
+        sim.run()
+        assert sim.unbalanced_ratio < 1e-8
+        assert (np.abs(sim.model.surface.tinv[:, 3:]).max() > 0.1) == on  # the switch took effect
+        errs[on] = row_errors(sim, (0, 1))
+        print(f"{packing} closed clamped, moment to face {on}: row errors {np.array2string(errs[on], precision=2)}")
+    assert len(errs[True]) >= 7 and errs[True].max() <= TOL
+    assert errs[False].max() > 1e-3
