@@ -116,7 +116,6 @@ def brazilian_run(D_over_d=40, res=None, slow_transits=200.0, pre=0.5, top=1.6, 
     from dem.fracture import cracks
     from dem.packing import make_packing
     from dem.simulation import Simulation
-    from dem.state import BR_T
 
     D = DISC["D"]
     sc0 = brazilian_scene(D_over_d)
@@ -128,28 +127,15 @@ def brazilian_run(D_over_d=40, res=None, slow_transits=200.0, pre=0.5, top=1.6, 
     lam = ini.factor
     mat = sc0.materials[0]
     transit = D / math.sqrt(mat.p_wave_modulus("stress") / mat.rho)
-    prog = (("ramp", 10 * transit, pre * lam), ("hold", 10 * transit),
-            ("ramp", slow_transits * transit * (top - pre), top * lam))
-    sc = brazilian_scene(D_over_d, prog, tension=DISC["tension"] * dem_tension_scale)
+    sc = brazilian_scene(D_over_d, _F.slow_ramp(transit, lam, pre, slow_transits, top),
+                         tension=DISC["tension"] * dem_tension_scale)
     sim = Simulation(sc, packing=pk, kernel=_F.KERNEL)
-    t_end, t_hold = sim.scene.loading.duration, 20 * transit
-    t_first, lam_dem, lam_split, snap, frac = None, None, None, None, 0.0
-    while sim.state.t < t_end - 0.5 * sim.dt:
-        n = chunk if snap is not None else max(1, min(chunk, int(math.ceil((t_hold - sim.state.t) / sim.dt - 1e-9))))
-        sim.advance(n)
-        if snap is None and sim.state.t >= t_hold - 0.5 * sim.dt:
-            snap = _F.pair_ratio(sim, crit) / (pre * lam)      # the DEM's ratio per bond at unit load
-        brk = sim.state.brk[:, BR_T] >= 0.0
-        if t_first is None and brk.any():
-            t_first = float(sim.state.brk[brk, BR_T].min())
-            lam_dem = sim.load_factor(t_first)
-            phase(f"D/d {D_over_d}: first break at f = {lam_dem:.4g} (FEM {lam:.4g})")
-        if t_first is not None:
-            frac = split_fraction(cracks(sim), D)
-            if frac >= split:
-                lam_split = sim.load_factor()
-                break
+    lam_dem, snap = _F.load_past_first_break(sim, crit, lam, pre, 20 * transit, chunk,
+                                             lambda sim, _: split_fraction(cracks(sim), D) >= split,
+                                             f"D/d {D_over_d}")
     c = cracks(sim)
+    frac = split_fraction(c, D)
+    lam_split = sim.load_factor() if frac >= split else None
     out = dict(sim=sim, res=res, ini=ini, lam_fem=lam, lam_dem=lam_dem, lam_split=lam_split, cracks=c,
                transit=transit, D_over_d=D_over_d, split=frac, lam_end=sim.load_factor())
     if snap is not None:

@@ -472,6 +472,38 @@ def crack_axis(x, y):
     return (90.0 if ang == -90.0 else ang), float(math.sqrt(max(w[0], 0.0) / max(w[1], 1e-300)))
 
 
+def slow_ramp(transit, lam, pre, slow_transits, top):
+    """The loading programme of the first-break cases: a ramp to ``pre`` lam over 10 transits, a
+    hold of 10, then lam per ``slow_transits`` transits up to ``top`` lam."""
+    return (("ramp", 10 * transit, pre * lam), ("hold", 10 * transit),
+            ("ramp", slow_transits * transit * (top - pre), top * lam))
+
+
+def load_past_first_break(sim, crit, lam, pre, t_hold, chunk, done, label):
+    """Run ``sim`` on its :func:`slow_ramp` programme in chunks of ``chunk`` steps (the first
+    chunks end exactly at ``t_hold``, the end of the hold at ``pre`` lam) until, after the first
+    break, ``done(sim, lam_dem)`` is true, or the programme ends. Returns (lam_dem, the
+    programme's factor at the first break (None: nothing broke); snap, the DEM's criterion ratio
+    per bond at the end of the hold scaled to unit load (:func:`pair_ratio`), or None)."""
+    from dem.state import BR_T
+
+    t_first, lam_dem, snap = None, None, None
+    t_end = sim.scene.loading.duration
+    while sim.state.t < t_end - 0.5 * sim.dt:
+        sim.advance(max(1, min(chunk, int(math.ceil((t_hold - sim.state.t) / sim.dt - 1e-9))))
+                    if snap is None else chunk)
+        if snap is None and sim.state.t >= t_hold - 0.5 * sim.dt:
+            snap = pair_ratio(sim, crit) / (pre * lam)      # the DEM's ratio per bond at unit load
+        brk = sim.state.brk[:, BR_T] >= 0.0
+        if t_first is None and brk.any():
+            t_first = float(sim.state.brk[brk, BR_T].min())
+            lam_dem = sim.load_factor(t_first)
+            phase(f"{label}: first break at f = {lam_dem:.4g} (FEM {lam:.4g})")
+        if t_first is not None and done(sim, lam_dem):
+            break
+    return lam_dem, snap
+
+
 def hole_run(packing="hex", R_over_d=10, h=0.01, slow_transits=200.0, pre=0.5, post=0.15, n_crack=None,
              chunk=50, res=None, surface="bonded"):
     """The DEM's first break and crack path against the FEM's prediction.
@@ -503,26 +535,16 @@ def hole_run(packing="hex", R_over_d=10, h=0.01, slow_transits=200.0, pre=0.5, p
     lam = ini.factor
     mat = sc0.materials[0]
     transit = HOLE["H"] / math.sqrt(mat.p_wave_modulus("stress") / mat.rho)
-    prog = (("ramp", 10 * transit, pre * lam), ("hold", 10 * transit),
-            ("ramp", slow_transits * transit * (1.6 - pre), 1.6 * lam))
-    sc = hole_scene(packing, R_over_d, h, prog, surface=surface)
+    sc = hole_scene(packing, R_over_d, h, slow_ramp(transit, lam, pre, slow_transits, 1.6), surface=surface)
     sim = Simulation(sc, packing=pk, kernel=KERNEL)
     n_crack = n_crack or int(round(2 * R_over_d))
-    t_end = sc.loading.duration
-    t_first, lam_dem, snap = None, None, None
-    t_hold = 20 * transit                       # the end of the hold at pre lam_fem
-    while sim.state.t < t_end - 0.5 * sim.dt:
-        sim.advance(max(1, min(chunk, int(math.ceil((t_hold - sim.state.t) / sim.dt - 1e-9))))
-                    if snap is None else chunk)
-        if snap is None and sim.state.t >= t_hold - 0.5 * sim.dt:
-            snap = pair_ratio(sim, crit) / (pre * lam)      # the DEM's ratio per bond at unit load
-        brk = sim.state.brk[:, BR_T] >= 0.0
-        if t_first is None and brk.any():
-            t_first = float(sim.state.brk[brk, BR_T].min())
-            lam_dem = sim.load_factor(t_first)
-            phase(f"{packing} R/d {R_over_d}: first break at f = {lam_dem:.4g} (FEM {lam:.4g})")
-        if t_first is not None and (sim.load_factor() >= (1 + post) * max(lam_dem, lam) or brk.sum() >= n_crack):
-            break
+
+    def done(sim, lam_dem):
+        return (sim.load_factor() >= (1 + post) * max(lam_dem, lam)
+                or np.sum(sim.state.brk[:, BR_T] >= 0.0) >= n_crack)
+
+    lam_dem, snap = load_past_first_break(sim, crit, lam, pre, 20 * transit, chunk, done,
+                                          f"{packing} R/d {R_over_d}")
     c = cracks(sim)
     out = dict(sim=sim, res=res, ini=ini, ini_all=ini_all, lam_fem=lam, lam_dem=lam_dem, cracks=c,
                first_layer_bonds=fb, transit=transit, dem_ratio=snap, R_over_d=R_over_d)

@@ -144,30 +144,34 @@ def test_block_on_an_incline_sticks_below_the_static_friction_angle():
     assert r["apart"] == 0
 
 
+@pytest.fixture(scope="module")
+def slid():
+    """The block on the 35-degree incline (run once for the two sliding tests)."""
+    from benchmarks.cases_fracture import incline_run
+
+    return incline_run(35.0)
+
+
 @pytest.mark.xfail(strict=True, reason="measured: the sliding block's contacts chatter and separate (all 21 apart at "
                    "times, 19 at the end: normal stress noise +-10 kPa against a 0.5 kPa preload, the rotations "
                    "ringing at +-0.4 rad/s; mu_s = mu_k gives the same), acceleration 20 % above g (sin - "
                    "mu_k cos), friction dissipation 0.80 x mu_k N slip (contacts apart part of the time); contact "
                    "damping 0.05 / 0.2 / 0.5 gave 9.0 / 1.02 / 1.8 % and still chattered")
-def test_block_on_an_incline_slides_at_the_closed_form_acceleration():
+def test_block_on_an_incline_slides_at_the_closed_form_acceleration(slid):
     """Acceptance 5 (slide): tan(35 deg) > mu_s: a = g (sin - mu_k cos) within 1 %, the friction
     dissipation mu_k N times the slip within 1 %."""
-    from benchmarks.cases_fracture import incline_run
-
-    r = incline_run(35.0)
+    r = slid
     assert abs(r["a_fit"] / r["a_exact"] - 1.0) <= 0.01
     assert abs(r["friction"] / r["mu_N_slip"] - 1.0) <= 0.01
 
 
-def test_sliding_block_energy_balance():
+def test_sliding_block_energy_balance(slid):
     """The energy the sliding block's contacts dissipate by friction (the carried stress over the
     slip) plus its kinetic energy stays below the work gravity's tangential part does on it, and
     closes it within 10 % over 2 ms (measured 0.956: the rest is elastic energy and the
     contacts' normal motion). Before the accounting of 2026-12-18 the recorded friction alone was
     3.4 x the input (it counted the trial's energy k_t slip^2 / 2 per step)."""
-    from benchmarks.cases_fracture import incline_run
-
-    r = incline_run(35.0)
+    r = slid
     sim = r["sim"]
     blk = sim.model.mat_id == sim.scene.material_index("block")
     m, J, v, w = 1.0 / sim.model.inv_m[blk], 1.0 / sim.model.inv_J[blk], sim.state.v[blk], sim.state.omega[blk]
