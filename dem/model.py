@@ -26,10 +26,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from scene import SceneError
-from scene.constraints import prescribed
 
+from .boundary import build_boundary
 from .fracture import bond_tables
-from .packing import Packing, part_elements
+from .packing import Packing
 from .surface import build_surface, volumetric_amplification
 
 # bcon[b]: 1/(q_i hG_i + q_j hG_j), q_i cG_i, q_j cG_j, q_i, q_j, S_t
@@ -244,21 +244,10 @@ class Model:
         return float(np.min(np.minimum(0.35 * r / csb, 1.4 * r / cpb))) / (1.0 + damping_local)
 
 
-def supported_elements(scene, packing: Packing) -> np.ndarray:
-    """(N,) bool: the elements on a boundary part with a prescribed displacement or velocity
-    component (:func:`scene.constraints.prescribed`); :data:`dem.surface.MOMENT_TO_FACE` leaves
-    their cells out."""
-    out = np.zeros(packing.n, bool)
-    if scene.geometry.periodic:
-        return out
-    parts = part_elements(packing, scene.geometry)
-    for bc in scene.bcs:
-        if bc.part in parts and prescribed(bc):
-            out[parts[bc.part]] = True
-    return out
-
-
-def build_model(scene, packing: Packing) -> Model:
+def build_model(scene, packing: Packing, supported=None) -> Model:
+    """The :class:`Model` of ``scene`` on ``packing``. ``supported`` (N,) bool: the elements with a
+    prescribed component (``BoundaryData.fixmask != 0``, whose cells :data:`dem.surface.MOMENT_TO_FACE`
+    leaves out; default: from :func:`dem.boundary.build_boundary`)."""
     phys, dem = scene.physics, scene.dem
     t = phys.thickness
     mats = scene.materials
@@ -305,7 +294,8 @@ def build_model(scene, packing: Packing) -> Model:
         raise SceneError(f"dem.surface = 'closed' needs the many-body model with the stable mean-stress scheme, got "
                          f"model {dem.model!r}, mean_stress {dem.mean_stress!r}; use surface = 'bonded'",
                          "dem.surface")
-    supported = supported_elements(scene, packing) if closed else None
+    if closed and supported is None:
+        supported = build_boundary(scene, packing).fixmask != 0
     surface, tg, own = build_surface(packing, t, V, Keff, enabled=closed, mat_id=ids, supported=supported)
     # volumetric weights: the paper's K_eff q S / (V r0) on closed cells; on the cells their bonds do
     # not close (dem.surface) none in adj_f, and in adj_t, in double precision (they can be large and

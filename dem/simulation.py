@@ -63,8 +63,8 @@ class Simulation:
         self.scene = scene
         self.kernel = kernel
         self.packing = packing if packing is not None else make_packing(scene)
-        self.model = build_model(scene, self.packing)
         self.bc = build_boundary(scene, self.packing)
+        self.model = build_model(scene, self.packing, supported=self.bc.fixmask != 0)
         self.state = State.initial(self.model)
         self.x0 = self.packing.x.copy()
         d = scene.dem

@@ -20,7 +20,7 @@ from .errors import SceneError
 _COMPONENTS = {"fixed": ("x", "y"), "displacement": ("ux", "uy"), "velocity": ("vx", "vy")}
 
 
-def prescribed(bc) -> tuple:
+def _prescribed(bc) -> tuple:
     """Which of the two components ``bc`` prescribes: a subset of ("x", "y")."""
     if bc.kind == "fixed":
         return ("x", "y")
@@ -40,7 +40,7 @@ def constraint_matrix(scene, samples_per_part: int = 16) -> np.ndarray:
     L = max(x1 - x0, y1 - y0, 1e-300)
     rows = []
     for bc in scene.bcs:
-        comps = prescribed(bc)
+        comps = _prescribed(bc)
         if not comps or bc.part not in g.parts:
             continue
         part = g.parts[bc.part]
