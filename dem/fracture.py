@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .state import BR_DAMP, BR_E, BR_FRIC, BR_MODE, BR_SLIP, BR_T, BR_VAL, LINKED, SEPARATED
+from .state import BR_DAMP, BR_E, BR_FRIC, BR_MODE, BR_SLIP, BR_T, BR_VAL, CA_DAMP, CA_FRIC, CA_SLIP, LINKED, SEPARATED
 
 MODES = ("tension", "shear", "compression-shear")
 
@@ -75,6 +75,8 @@ def bond_tables(scene, packing, mat_id, mass, k_n, St):
         if scene.pair_state(a, b) == "unlinked":
             status0[sel] = SEPARATED
     status0[crossing(packing, scene.cracks)] = SEPARATED
+    if scene.dem.contacts == "granular":  # (a packing of loose grains: no bond holds)
+        status0[:] = SEPARATED
     return np.ascontiguousarray(fid, np.int32), fstr, ftab, status0
 
 
@@ -164,12 +166,15 @@ def cracks(sim) -> dict:
 
 def energies(sim) -> dict:
     """Fracture energy released, friction and contact damping dissipated so far (J), and the
-    accumulated slip of all unlinked pairs (m)."""
+    accumulated slip (m) of all unlinked pairs and of the contacts between elements never bonded
+    (``dem.contacts = "all"``; ``contact_elastic``: the elastic energy those contacts store now)."""
     if not sim.contacts:
-        return dict(fracture=0.0, friction=0.0, contact_damping=0.0, slip=0.0)
-    brk = sim.state.brk
-    return dict(fracture=float(brk[:, BR_E].sum()), friction=float(brk[:, BR_FRIC].sum()),
-                contact_damping=float(brk[:, BR_DAMP].sum()), slip=float(brk[:, BR_SLIP].sum()))
+        return dict(fracture=0.0, friction=0.0, contact_damping=0.0, slip=0.0, contact_elastic=0.0)
+    brk, ca = sim.state.brk, sim.state.cacc
+    return dict(fracture=float(brk[:, BR_E].sum()), friction=float(brk[:, BR_FRIC].sum() + ca[CA_FRIC]),
+                contact_damping=float(brk[:, BR_DAMP].sum() + ca[CA_DAMP]),
+                slip=float(brk[:, BR_SLIP].sum() + ca[CA_SLIP]),
+                contact_elastic=sim.broad.energy() if getattr(sim, "broad", None) is not None else 0.0)
 
 
 def damage(sim) -> np.ndarray:

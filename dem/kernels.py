@@ -19,10 +19,10 @@ modulus), so that for a pair with ``a_i = q_i hG_i``
 In the pair-wise baseline ``hG = 1/E_n``, ``cG = 0`` and the shear law is scaled by ks/kn.
 
 Interface. Every compiled entry point takes bundles (numba-compatible named tuples of arrays,
-built once; no entry point takes more than 12 arguments). The two drivers take the same ten:
+built once; no entry point takes more than 12 arguments). The two drivers take the same eleven:
 
-    run_steps(par, sw, topo, el, mat, loads, prog, mo, bs, pl)
-    run_steps_serial(par, sw, topo, el, mat, loads, prog, mo, bs, pl)
+    run_steps(par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct)
+    run_steps_serial(par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct)
 
 ``par`` :class:`Params` (step count, start time, step and scalar parameters), ``sw``
 :class:`Switches` (what the scene computes), ``topo`` / ``el`` / ``mat``
@@ -30,8 +30,9 @@ built once; no entry point takes more than 12 arguments). The two drivers take t
 the model), ``loads`` :class:`dem.boundary.Loads`, ``prog`` :class:`Programme` (the loading
 programme), ``mo`` / ``bs`` / ``pl`` :class:`dem.state.Motion` / :class:`~dem.state.BondState` /
 :class:`~dem.state.Plastic` (the state, updated in place). Both return (status, number of bad
-elements, steps done, steps that ran the plastic trial). Per-contact history (next issues) will be
-one more bundle beside ``bs``; per-bond status goes into ``bs``. Columns are named by the
+elements, steps done, steps that ran the plastic trial). ``ct`` :class:`dem.contacts.Contacts`
+holds the contacts between elements never bonded (a broad phase; empty arrays without one);
+per-bond status goes into ``bs``. Columns are named by the
 module-level constants of :mod:`dem.state` and :mod:`dem.model` (``bcon[b, BC_QI]`` is q_i).
 
 One step skeleton (:func:`_drive`, serial code) serves both drivers; each supplies only its passes
@@ -84,6 +85,16 @@ from .state import (
     BS_R,
     BS_SIG,
     BS_TAU,
+    CA_DAMP,
+    CA_FRIC,
+    CA_SLIP,
+    CA_TRAVEL,
+    CS_CODE,
+    CS_SIG,
+    CS_TAU,
+    CT_APART,
+    CT_SLIP,
+    CT_STICK,
     K_DTH,
     K_DUX,
     K_DUY,
@@ -111,8 +122,9 @@ from .state import (
     V_Y,
 )
 
-# status codes returned by run_steps
-OK, NONFINITE, RUNAWAY = 0, 1, 2
+# status codes returned by run_steps (REBUILD: the broad phase's list must be built again before the
+# next step, dem.contacts; the steps done are done)
+OK, NONFINITE, RUNAWAY, REBUILD = 0, 1, 2, 3
 CONVERGED = -1  # (internal: the unbalanced-force ratio fell below stop_ratio)
 
 #: scalar parameters of one call: steps to do, start time, step, shear scale of the pair law,
@@ -450,10 +462,106 @@ def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work, s, frac, 
     return work, fsum
 
 
+@njit(parallel=True)
+def contacts(kin, ct, shear_scale, track_work):
+    """The contacts between elements never bonded (:mod:`dem.contacts`), one parallel region of
+    one iteration (the scatter into the elements' sums ``ct.fc`` is serial): zeroes ``ct.fc``,
+    then per pair of ``ct.pair`` its compressive normal stress ``a (r - q_i - q_j)`` along the line
+    of centres, damped where ``ct.ctab`` asks, its tangential spring capped by Coulomb friction,
+    and adds force, moment and the share ``q n (x) f`` of the average stress to both elements.
+    Returns (work of the carried forces over the step, sum of |f|_1)."""
+    pair = ct.pair
+    row = ct.row
+    con = ct.con
+    cst = ct.cst
+    ctab = ct.ctab
+    fc = ct.fc
+    acc = ct.acc
+    res = np.zeros(2)
+    for _c in prange(1):
+        for e in range(fc.shape[0]):
+            for k in range(6):
+                fc[e, k] = 0.0
+        work = 0.0
+        fsum = 0.0
+        for c in range(pair.shape[0]):
+            i = pair[c, 0]
+            j = pair[c, 1]
+            dx = kin[j, K_X] - kin[i, K_X]
+            dy = kin[j, K_Y] - kin[i, K_Y]
+            r = math.sqrt(dx * dx + dy * dy)
+            gap = r - con[c, 1]
+            code = cst[c, CS_CODE]
+            if gap >= 0.0:  # apart: nothing carried, the tangential history restarts
+                if code != CT_APART:
+                    cst[c, CS_SIG] = 0.0
+                    cst[c, CS_TAU] = 0.0
+                    cst[c, CS_CODE] = CT_APART
+                continue
+            ex = dx / r
+            ey = dy / r
+            ux = kin[j, K_DUX] - kin[i, K_DUX]
+            uy = kin[j, K_DUY] - kin[i, K_DUY]
+            dr = ex * ux + ey * uy
+            qi = con[c, 3]
+            qj = con[c, 4]
+            ds = -ey * ux + ex * uy - kin[i, K_DTH] * qi - kin[j, K_DTH] * qj
+            a = con[c, 0]
+            St = con[c, 2]
+            f = row[c]
+            sig = a * gap
+            if ctab[f, 2] > 0.0:  # damping of the normal motion (never tension)
+                sd = min(sig + ctab[f, 2] * con[c, 5] * dr, 0.0)
+                acc[CA_DAMP] += St * (sd - sig) * dr
+                sig = sd
+            kt = shear_scale * a
+            t_old = cst[c, CS_TAU]
+            t_tr = t_old + kt * ds
+            cap = (ctab[f, 1] if code == CT_SLIP else ctab[f, 0]) * (-sig)
+            if abs(t_tr) > cap:
+                capk = ctab[f, 1] * (-sig)
+                tc = capk if t_tr > 0.0 else -capk
+                dsl = (abs(t_tr) - capk) / kt
+                acc[CA_SLIP] += dsl
+                acc[CA_FRIC] += St * 0.5 * (t_old + tc) * (dsl if tc > 0.0 else -dsl)
+                code = CT_SLIP
+            else:
+                tc = t_tr
+                code = CT_STICK
+            if track_work:
+                work += St * (0.5 * (cst[c, CS_SIG] + sig) * dr + 0.5 * (t_old + tc) * ds)
+            cst[c, CS_SIG] = sig
+            cst[c, CS_TAU] = tc
+            cst[c, CS_CODE] = code
+            fx = St * (sig * ex - tc * ey)  # (on i; on j the opposite)
+            fy = St * (sig * ey + tc * ex)
+            mz = ex * fy - ey * fx  # (n x f: the moment q n x f has the same sign on both ends)
+            pxx = ex * fx
+            pyy = ey * fy
+            pxy = 0.5 * (ex * fy + ey * fx)
+            fc[i, 0] += fx
+            fc[i, 1] += fy
+            fc[j, 0] -= fx
+            fc[j, 1] -= fy
+            fc[i, 2] += qi * mz
+            fc[j, 2] += qj * mz
+            fc[i, 3] += qi * pxx
+            fc[i, 4] += qi * pyy
+            fc[i, 5] += qi * pxy
+            fc[j, 3] += qj * pxx
+            fc[j, 4] += qj * pyy
+            fc[j, 5] += qj * pxy
+            fsum += abs(fx) + abs(fy)
+        res[0] = work
+        res[1] = fsum
+    return res[0], res[1]
+
+
 @njit(inline="always")
 def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask, A,
-             kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc):
-    """Gather, stresses and the leapfrog update of element i (see ``elements``; ``sc`` = (load
+             kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc):
+    """Gather, stresses and the leapfrog update of element i (see ``elements``; ``fc``: the
+    contact pass's sums, :func:`contacts`, none without a broad phase; ``sc`` = (load
     factor, dt, local and viscous damping, runaway step, lagged, affine, plastic correction,
     diagnostics, gravity x and y), scalars); returns (bad, |F|_1 over free DOFs, kinetic energy, volume-weighted
     stresses xx, yy, xy, zz). Plain arrays, no bundles: see the module docstring (and at most 30
@@ -467,10 +575,17 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
     im = inv_m[i]
     Fx = r[0] + fax
     Fy = r[1] + fay
+    M = r[2]
+    if fc.shape[0] > 0:  # contacts between elements never bonded (dem.contacts)
+        Fx += fc[i, 0]
+        Fy += fc[i, 1]
+        M += fc[i, 2]
+        sxx += fc[i, 3] * Vinv[i]
+        syy += fc[i, 4] * Vinv[i]
+        sxy += fc[i, 5] * Vinv[i]
     if gx != 0.0 or gy != 0.0:  # gravity: a body force, not a face's (so not in the stress above)
         Fx += gx / im
         Fy += gy / im
-    M = r[2]
     vi = Vinv[i]
     # out-of-plane stress (15): plane strain d szz = nu (d sxx + d syy) (of the corrected stress
     # in plastic scenes); plane stress szz = 0; a yielding element: the returned value of (22)
@@ -572,7 +687,7 @@ def _scatter_next(i, kin, adj_ptr, adj_mid, adj_b, adj_nb, adj_f, adj_o, bf, dHn
 
 
 @njit(parallel=True)
-def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
+def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
     """Gather forces, moments and the average stress; integrate (leapfrog).
 
     ``bs.bf[b]`` = [nx, ny, fx, fy] of bond b (from its i to its j; force on i), used with the
@@ -589,7 +704,8 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
     into ``nxt`` as each element moves: each of its bonds whose other end has moved already (the
     element is the bond's j, ``adj_ptr[i] .. adj_mid[i]-1``) adds its share to both ends (serial
     code may scatter, and the data are in cache; ``dHn``: the next step's cell increment).
-    Otherwise a parallel loop over the elements (``stable``, ``dHn``, ``nxt`` unused)."""
+    Otherwise a parallel loop over the elements (``stable``, ``dHn``, ``nxt`` unused). ``fc``: the
+    per-element sums of the contact pass (:func:`contacts`; no rows: no broad phase)."""
     adj_ptr = topo.adj_ptr
     adj_mid = topo.adj_mid
     adj_b = topo.adj_b
@@ -641,7 +757,7 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
                 i = np.uint64(ie)  # (unsigned: no wraparound code)
                 sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag, gx, gy)
                 r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J,
-                             fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc)
+                             fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc)
                 nbad, unbal, ekin = nbad + r[0], unbal + r[1], ekin + r[2]
                 vsxx, vsyy, vsxy, vszz = vsxx + r[3], vsyy + r[4], vsxy + r[5], vszz + r[6]
                 if incr:
@@ -670,7 +786,7 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt):
         i = np.uint64(ie)
         sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag, gx, gy)
         r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask,
-                     A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc)
+                     A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc)
         bad += r[0]
         unbal += r[1]
         ekin += r[2]
@@ -982,12 +1098,15 @@ def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
 
 
 @njit(inline="always")
-def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
+def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct):
     """The step skeleton of both drivers: ``par.nsteps`` steps from ``par.t0``; ``serial`` (a
     literal: the passes are chosen at compile time) selects the one-thread passes
     (:func:`bonds_serial`, ``elements`` (``serial``)) or the parallel ones (``volumetric``,
-    ``bonds``, :func:`dem.plastic.trial`, ``elements``). Returns (status, bad elements, steps
-    done, steps that ran the trial); ``mo.out`` receives the report of the last step."""
+    ``bonds``, :func:`dem.plastic.trial`, ``elements``). With a broad phase (``ct.fc`` has rows:
+    :mod:`dem.contacts`) the contact pass :func:`contacts` follows the bonds pass, and a call stops
+    with ``REBUILD`` after the step where the travel bound ``ct.acc[CA_TRAVEL]`` passes half the
+    skin ``ct.lim``. Returns (status, bad elements, steps done, steps that ran the trial);
+    ``mo.out`` receives the report of the last step."""
     n = el.Vinv.shape[0]
     H = np.empty((2, 2))
     Hn = np.empty((2, 2))
@@ -1004,6 +1123,7 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
     lag = sw.lagged and sw.many_body
     stable = sw.many_body and not sw.lagged
     servo = prog.free_C.max() > 0.0
+    broad = ct.fc.shape[0] > 0
     finish = False
     # skipping the trial where nothing can yield (dem.plastic, skip_bounds): margins of the last
     # trial, the largest K_i / margin per term, and the bound's terms summed since that trial
@@ -1045,6 +1165,10 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
             ny = 0
             if full:
                 ny = trial(topo, el, mat, sw.pstress, mo.s, bs, pl, marg, loads, f_now)
+        if broad:
+            wc, fc_ = contacts(mo.kin, ct, par.shear_scale, sw.track_work)
+            wk += wc
+            fsum += fc_
         work += wk
         if full:
             ntrial += 1
@@ -1054,14 +1178,14 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
                     smax = -1.0
         # no element yields: the element pass needs no correction (the trial is the answer)
         ctl = Step(f_now, dt, par.damp_local, par.damp_visc, par.max_step, lag, sw.periodic, sw.plastic and ny > 0,
-                   diag, skip_ok, A, par.gx, par.gy, sw.fracture)
+                   diag, skip_ok or broad, A, par.gx, par.gy, sw.fracture)
         if serial:
-            r = elements(topo, el, loads, mo, bs, pl, ctl, True, stable, dHn, nxt)
+            r = elements(topo, el, loads, mo, bs, pl, ctl, True, stable, dHn, nxt, ct.fc)
             if stable:  # the next step's term is in nxt: the two arrays swap roles
                 dm, nxt = nxt, dm
                 swapped = not swapped
         else:
-            r = elements(topo, el, loads, mo, bs, pl, ctl, False, False, dHn, nxt)
+            r = elements(topo, el, loads, mo, bs, pl, ctl, False, False, dHn, nxt, ct.fc)
         umax = r[7]  # the increments the next step's bonds will see
         tmax = r[8]
         t += dt
@@ -1069,6 +1193,11 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
         if st != OK and st != CONVERGED:
             status, nbad, done = st, r[0], step + 1
             break
+        if broad:
+            ct.acc[CA_TRAVEL] += umax
+            if ct.acc[CA_TRAVEL] > ct.lim:  # the list must be built before the next step
+                status, done = REBUILD, step + 1
+                break
         if st == CONVERGED or finish:
             if diag:  # converged (the reporting step after convergence ends the call too)
                 done = step + 1
@@ -1080,7 +1209,7 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl):
 
 
 @njit
-def run_steps(par, sw, topo, el, mat, loads, prog, mo, bs, pl):
+def run_steps(par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct):
     """Advance ``par.nsteps`` steps from time ``par.t0`` with the three parallel passes (four in
     plastic scenes: the trial pass of :mod:`dem.plastic` follows the bonds pass, except on steps
     where the bound of :func:`dem.plastic.skip_bounds` proves that no element can yield; the
@@ -1090,11 +1219,11 @@ def run_steps(par, sw, topo, el, mat, loads, prog, mo, bs, pl):
     receives [time, unbalanced-force ratio, kinetic energy, internal work increment, Sxx, Syy,
     Sxy, Szz (volume averages)] (columns ``OUT_*`` of :mod:`dem.state`). Stops early when
     ``par.stop_ratio > 0`` and the unbalanced-force ratio falls below it."""
-    return _drive(False, par, sw, topo, el, mat, loads, prog, mo, bs, pl)
+    return _drive(False, par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct)
 
 
 @njit
-def run_steps_serial(par, sw, topo, el, mat, loads, prog, mo, bs, pl):
+def run_steps_serial(par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct):
     """``run_steps`` on one thread with the volumetric pass replaced by a scatter and, in plastic
     scenes, the trial pass fused into the bond loop (:func:`bonds_serial`) and skipped on steps
     where the bound of :func:`dem.plastic.skip_bounds` proves that no element can yield
@@ -1107,4 +1236,4 @@ def run_steps_serial(par, sw, topo, el, mat, loads, prog, mo, bs, pl):
     (non-aliasing arrays): as plain serial code the loops are ~3x slower.
     Same model as ``run_steps``; the volumetric and trial-stress sums are taken in another order
     (round-off)."""
-    return _drive(True, par, sw, topo, el, mat, loads, prog, mo, bs, pl)
+    return _drive(True, par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct)

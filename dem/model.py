@@ -219,9 +219,10 @@ class Model:
         nu = 0.3), but 0.356 at nu = -0.3, and with local damping 0.7 the stable scheme's 0.274
         (hex, nu = 0.3, both plane states)."""
         p = self.packing
-        if p.n_bonds == 0:
-            return 1.0
         cp, cs = self.wave_speeds()
+        if p.n_bonds == 0:  # (loose grains, dem.contacts: contacts have the bonds' stiffness, r = d)
+            return float(np.min(((0.35 * p.d / cs) ** -6 + (1.25 * p.d / cp) ** -6) ** (-1.0 / 6.0))) / math.sqrt(
+                1.0 + damping_local)
         cpb = np.maximum(cp[p.bi], cp[p.bj])
         csb = np.maximum(cs[p.bi], cs[p.bj])
         if self.many_body and not self.lagged:

@@ -125,3 +125,36 @@ def assemble_packing(x, d, area, pairs, S, q, kind, cell=None, shift=None, order
     qa, qb = np.where(swap, q[1], q[0]), np.where(swap, q[0], q[1])
     o = np.lexsort((b, a))
     return Packing(x, d, area, a[o], b[o], S[o], qa[o], qb[o], shift[o], cell, kind)
+
+
+def combine(*parts) -> Packing:
+    """One packing of several bodies that share no bond: ``parts`` are (packing, (dx, dy)) pairs,
+    each packing moved by its offset (m). The bodies touch only through the broad phase
+    (``dem.contacts = "all"``); a disc dropped on a block, a projectile and a plate. Lattice
+    packings only (random packings' face data are not carried over); the first one's kind.
+
+    >>> import numpy as np
+    >>> from dem.packing import lattice_packing
+    >>> from scene.geometry import Rectangle
+    >>> a = lattice_packing(Rectangle(0, 0, 0.01, 0.01), "hex", 0.002)
+    >>> ab = combine((a, (0.0, 0.0)), (a, (0.0, 0.02)))
+    >>> (ab.n, ab.n_bonds) == (2 * a.n, 2 * a.n_bonds)
+    True
+    """
+    xs, ds, areas, pairs, S, qa, qb = [], [], [], [], [], [], []
+    n0 = 0
+    for p, off in parts:
+        if p.cell is not None or p.face_offset is not None:
+            raise ValueError("combine takes non-periodic lattice packings")
+        xs.append(p.x + np.asarray(off, float))
+        ds.append(p.d)
+        areas.append(p.area)
+        pairs.append(np.column_stack([p.bi, p.bj]).astype(np.int64) + n0)
+        S.append(p.S)
+        qa.append(p.qi)
+        qb.append(p.qj)
+        n0 += p.n
+    d = np.concatenate(ds)
+    return assemble_packing(np.concatenate(xs), d, np.concatenate(areas), np.concatenate(pairs), np.concatenate(S),
+                            np.array([np.concatenate(qa), np.concatenate(qb)]), parts[0][0].kind,
+                            order_h=float(d.min()))

@@ -18,6 +18,7 @@ from scene import SceneError
 from scene.mechanics import von_mises
 from scene.support import require
 
+from . import contacts as _contacts
 from . import kernels
 from .boundary import build_boundary
 from .model import build_model
@@ -97,6 +98,9 @@ class Simulation:
         self._mat = self.model.tables  # hardening and skip tables, built by the model
         self._good = None  # the buffer of the last good state (State.copy_into)
         self.free_C = _mixed_control(scene, self.bc.free)
+        # contacts between elements never bonded: the broad phase (dem.contacts = "all")
+        self.broad = _contacts.ContactList(self) if scene.dem.contacts != "bonds" else None
+        self._no_contacts = _contacts.empty()
 
     # ------------------------------------------------------------------ set-up
     def _choose_dt(self, dt):
@@ -160,6 +164,10 @@ class Simulation:
         self._good = good = s.copy_into(self._good)  # (into the buffer of the last call: no allocation)
         if self.contacts:  # contact damping per step (the kernels read zeta / dt; dt may change)
             m.ftab[:, 7] = self.scene.dem.contact_damping / self.dt
+        if self.broad is not None:
+            ct = self.broad.rebuild() if s.cacc[3] > self.broad.skin / 2 else self.broad.refresh()
+        else:
+            ct = self._no_contacts
         threads = numba.get_num_threads()
         serial = self.kernel == "serial" or (self.kernel == "auto" and (threads == 1 or self.n < SERIAL_BELOW))
         run = kernels.run_steps_serial if serial else kernels.run_steps
@@ -169,17 +177,28 @@ class Simulation:
                               bool(s.dm_ready), bool(self.contacts))
         if serial and threads > 1:  # (one thread launches no pool: its one-iteration regions wake nobody)
             numba.set_num_threads(1)
+        done = ntrial = 0
+        status = kernels.REBUILD
         try:
-            status, _, done, ntrial = run(par, sw, m.topo, m.elem, self._mat, self.bc.loads, self._programme(),
-                                          *s.bundles(self._out))
+            while status == kernels.REBUILD and done < nsteps:  # (the broad phase stops a call to rebuild)
+                if done:
+                    ct = self.broad.rebuild()
+                    par = par._replace(nsteps=int(nsteps - done), t0=float(s.t))
+                    sw = sw._replace(dm_ready=bool(s.dm_ready))
+                status, _, nd, nt = run(par, sw, m.topo, m.elem, self._mat, self.bc.loads, self._programme(),
+                                        *s.bundles(self._out), ct)
+                done += int(nd)
+                ntrial += int(nt)
+                s.dm_ready = serial and m.many_body and not m.lagged
+                s.t = float(self._out[0])
+                s.step += int(nd)
+                s.work += float(self._out[3])
         finally:
             if serial and threads > 1:
                 numba.set_num_threads(threads)
         self.trial_steps += int(ntrial)
-        s.dm_ready = serial and m.many_body and not m.lagged
-        s.t = float(self._out[0])
-        s.step += int(done)
-        s.work += float(self._out[3])
+        if status == kernels.REBUILD:  # (the last step passed half the skin: built before the next call)
+            status = kernels.OK
         if status != kernels.OK:
             self._good = None
             self._blow_up(status, good, s.step)

@@ -8,8 +8,10 @@ module-level constants below (numba freezes globals, so they cost nothing in com
 Fracture (:mod:`dem.fracture`) adds to :class:`BondState` the pair state of each bond
 (``status``, (B,) int8: linked / unlinked in contact, sticking or slipping / unlinked apart, the
 codes ``LINKED``, ``STICK``, ``SLIP``, ``SEPARATED``) and its break record ``brk`` (B, 9); both
-are empty in scenes without fracture. Contacts between elements that were never bonded (a broad
-phase) will be a bundle of their own, passed to the drivers as one more argument.
+are empty in scenes without fracture. Contacts between elements that were never bonded (the broad
+phase of ``dem.contacts = "all"``, :mod:`dem.contacts`) keep their pairs ``cpair``, their state
+``cst`` (columns ``CS_*``) and the accumulators ``cacc`` (``CA_*``) here, so that checkpoints carry
+them; empty in all other scenes.
 """
 from __future__ import annotations
 
@@ -40,6 +42,14 @@ LINKED, STICK, SLIP, SEPARATED = 0, 1, 2, 3
 # contact's normal damping (J)
 BR_T, BR_MODE, BR_VAL, BR_E, BR_FRIC, BR_SLIP, BR_NX, BR_NY, BR_DAMP = range(9)
 BR_COLS = 9
+# cst[c] of a contact between elements never bonded (dem.contacts): the normal and tangential stress
+# it carried last step (Pa), its state (CT_APART, CT_STICK, CT_SLIP)
+CS_SIG, CS_TAU, CS_CODE = 0, 1, 2
+CT_APART, CT_STICK, CT_SLIP = 0, 1, 2
+# cacc: the contacts' friction and normal-damping dissipation (J), their accumulated slip (m), and the
+# largest travel of an element since the list was built (m, a bound: the sum of each step's largest
+# increment)
+CA_FRIC, CA_DAMP, CA_SLIP, CA_TRAVEL = 0, 1, 2, 3
 # the report the kernels write (Simulation.report)
 OUT_T, OUT_RATIO, OUT_EKIN, OUT_WORK, OUT_SXX, OUT_SYY, OUT_SXY, OUT_SZZ = range(8)
 
@@ -71,6 +81,9 @@ class State:
     E_free: np.ndarray = None   # (3,) servo strain of the periodic cell's stress-free components
     status: np.ndarray = None   # (B,) int8 pair state (fracture only, else empty): LINKED .. SEPARATED
     brk: np.ndarray = None      # (B, 9) break record, contact normal (fracture only, else empty): BR_*
+    cpair: np.ndarray = None    # (C, 2) int64 contacts between elements never bonded (dem.contacts, else empty)
+    cst: np.ndarray = None      # (C, 3) their state: CS_*
+    cacc: np.ndarray = None     # (4,) their dissipation, slip and the travel since the list was built: CA_*
     t: float = 0.0
     step: int = 0
     work: float = 0.0   # internal work done on the bonds, J
@@ -81,6 +94,12 @@ class State:
             self.status = np.zeros(0, np.int8)
         if self.brk is None:
             self.brk = np.zeros((0, BR_COLS))
+        if self.cpair is None:  # (no broad phase: no contacts of its own)
+            self.cpair = np.zeros((0, 2), np.int64)
+        if self.cst is None:
+            self.cst = np.zeros((0, 3))
+        if self.cacc is None:
+            self.cacc = np.zeros(4)
 
     @classmethod
     def initial(cls, model) -> State:
@@ -136,7 +155,7 @@ class State:
         """A copy of this state written into ``other``'s arrays when it is a buffer of the same
         shapes (no allocation: the per-call copy of the last good state), else a fresh copy."""
         if (other is None or other.kin.shape != self.kin.shape or other.bst.shape != self.bst.shape
-                or other.status.shape != self.status.shape):
+                or other.status.shape != self.status.shape or other.cpair.shape != self.cpair.shape):
             return self.copy()
         for name in _ARRAYS:
             np.copyto(getattr(other, name), getattr(self, name))
@@ -164,10 +183,8 @@ class State:
                 if key.startswith("meta_"):
                     meta[key[5:]] = z[key][()]
             for f in fields(cls):
-                if f.name not in z.files and f.name in ("status", "brk"):  # (a checkpoint without fracture)
-                    kw[f.name] = np.zeros((0,) if f.name == "status" else (0, BR_COLS),
-                                          np.int8 if f.name == "status" else float)
-                    continue
+                if f.name not in z.files and f.name in ("status", "brk", "cpair", "cst", "cacc"):
+                    continue  # (a checkpoint without fracture or broad phase: the defaults)
                 val = z[f.name]
                 kw[f.name] = val.copy() if val.ndim else val[()].item()
         return cls(**kw), meta

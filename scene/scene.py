@@ -75,10 +75,10 @@ class Scene:
                 raise SceneError(f"region {reg.name!r} extends outside the domain", f"regions[{k}]")
         self._check_interfaces(names)
         self._check_cracks()
-        if self.physics.fracture and not self.can_break:
+        if self.physics.fracture and not self.can_break and self.dem.contacts == "bonds":
             raise SceneError("fracture is on but nothing can break or touch: no material and no interface "
-                             "has a fracture criterion and no interface is unlinked; give a material "
-                             "'fracture' table (or an [[interfaces]] entry), or set physics.fracture = false",
+                             "has a fracture criterion, no interface is unlinked and dem.contacts = \"bonds\"; give a "
+                             "material 'fracture' table (or an [[interfaces]] entry), or set physics.fracture = false",
                              "physics.fracture")
 
     def _check_cracks(self):

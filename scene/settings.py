@@ -43,6 +43,10 @@ class DemSettings:
     surface: str = "bonded"        # "bonded" (the paper's (5) over bonds) | "closed" (dem.surface, issue 12)
     contact_damping: float = 0.0   # unlinked pairs in contact: viscous damping of their normal motion, fraction
                                    # of the pair's critical damping (0 to 1; fracture scenes)
+    contacts: str = "bonds"        # "bonds" (only pairs bonded at the start touch) | "all" (also pairs never
+                                   # bonded: a broad phase, dem.contacts; fracture scenes) | "granular" ("all",
+                                   # and every bond starts broken: a packing of loose grains)
+    skin: float = 0.3              # broad phase: the list's skin, fraction of the smallest element size
     shear_ratio: float = -1.0      # pair-wise only: ks/kn (< 0: from nu via the hex formula)
     dt: float = 0.0                # s; 0: automatic (dt_safety * critical step)
     dt_safety: float = 0.8         # fraction of the critical step (which accounts for local damping)
@@ -83,6 +87,8 @@ _RULES = {
     "mean_stress": dict(choices={"stable", "lagged"}),
     "surface": dict(choices={"bonded", "closed"}),
     "contact_damping": dict(lo=0.0, lo_open=False, hi=1.0, hi_open=False),
+    "contacts": dict(choices={"bonds", "all", "granular"}),
+    "skin": dict(lo=0.0, hi=2.0, hi_open=False),
     "shear_ratio": dict(),
     "dt": dict(lo=0.0, lo_open=False),
     "dt_safety": dict(lo=0.0, hi=2.0, hi_open=False),

@@ -23,6 +23,14 @@ def unsupported(scene, solver: str) -> list[SceneError]:
             out.append(SceneError("a periodic cell is not supported by the FEM solver (it has no periodic "
                                   "boundary conditions or macroscopic strain); run this scene with the DEM "
                                   "(--solver dem)", "geometry.kind"))
+    if solver == "dem" and scene.dem.contacts != "bonds":
+        if not scene.physics.fracture:
+            out.append(SceneError("contacts between elements never bonded need physics.fracture = true (the contact "
+                                  "laws run in fracture scenes only); got dem.contacts = {scene.dem.contacts!r}: use "
+                                  "\"bonds\" or switch fracture on", "dem.contacts"))
+        if scene.geometry.periodic:
+            out.append(SceneError(f"the broad phase of dem.contacts = {scene.dem.contacts!r} does not support a "
+                                  "periodic cell yet; use dem.contacts = \"bonds\"", "dem.contacts"))
     if solver == "dem" and scene.physics.fracture:
         if scene.plastic:
             out.append(SceneError("fracture of elastic-plastic materials is not supported yet (the plastic correction "

@@ -83,7 +83,7 @@ def test_kernels_match_numpy_reference(random_sim):
                  frac=False)
     _, _, pl = s.bundles(np.zeros(8))
     K.elements(m.topo, m.elem, loads, mo, BondState(s.bst, bf, s.status, s.brk), pl, ctl, False, False,
-               np.zeros((2, 2)), np.zeros(0))
+               np.zeros((2, 2)), np.zeros(0), np.zeros((0, 6)))
     scale = np.abs(F).max() + np.abs(f).max()
     assert np.allclose(f, F, atol=rtol * scale)
     ss = np.abs(stress).max()
