@@ -34,7 +34,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from .state import BR_DAMP, BR_E, BR_FRIC, BR_MODE, BR_SLIP, BR_T, BR_VAL, CA_DAMP, CA_FRIC, CA_SLIP, LINKED, SEPARATED
+from .state import (
+    BR_DAMP,
+    BR_E,
+    BR_FRIC,
+    BR_MODE,
+    BR_SLIP,
+    BR_T,
+    BR_VAL,
+    CA_DAMP,
+    CA_FRIC,
+    CA_SLIP,
+    CS_CODE,
+    CS_SIG,
+    CS_TAU,
+    LINKED,
+    SEPARATED,
+)
 
 MODES = ("tension", "shear", "compression-shear")
 
@@ -162,6 +178,32 @@ def cracks(sim) -> dict:
     return dict(bond=b, time=s.brk[b, BR_T], x=c[:, 0], y=c[:, 1], nx=n[:, 0], ny=n[:, 1],
                 half_length=0.5 * p.S[b], mode=s.brk[b, BR_MODE].astype(int), value=s.brk[b, BR_VAL],
                 energy=s.brk[b, BR_E], state=s.status[b].astype(int))
+
+
+def touching(sim) -> dict:
+    """The contacts that touch now: unlinked bonds in contact (``STICK``, ``SLIP``) and the broad
+    phase's contacts (``dem.contacts``), as arrays ``i``, ``j`` (elements), ``normal`` (N) and
+    ``tangential`` (N) force on i along the contact normal and t = (-ny, nx) (normal < 0:
+    compression), ``state`` (1 stick, 2 slip) and ``kind`` (0 a broken or unlinked bond, 1 a
+    contact of the broad phase)."""
+    from .contacts import CC_ST
+
+    s, p = sim.state, sim.packing
+    out = {k: np.zeros(0) for k in ("i", "j", "normal", "tangential", "state", "kind")}
+    if not sim.contacts:
+        return out
+    b = np.flatnonzero((s.status != LINKED) & (s.status != SEPARATED))
+    n, f = s.bf[b, 0:2], s.bf[b, 2:4]
+    parts = [(p.bi[b], p.bj[b], np.sum(n * f, axis=1), n[:, 0] * f[:, 1] - n[:, 1] * f[:, 0], s.status[b],
+              np.zeros(len(b)))]
+    c = np.flatnonzero(s.cst[:, CS_CODE] > 0) if len(s.cst) else np.zeros(0, int)
+    if len(c):
+        St = sim.broad.bundle.con[c, CC_ST]
+        parts.append((s.cpair[c, 0], s.cpair[c, 1], St * s.cst[c, CS_SIG], St * s.cst[c, CS_TAU],
+                      s.cst[c, CS_CODE], np.ones(len(c))))
+    cols = [np.concatenate([q[k] for q in parts]) for k in range(6)]
+    return dict(i=cols[0].astype(np.int64), j=cols[1].astype(np.int64), normal=cols[2].astype(float),
+                tangential=cols[3].astype(float), state=cols[4].astype(float), kind=cols[5].astype(float))
 
 
 def energies(sim) -> dict:

@@ -3,7 +3,7 @@ import numpy as np
 
 from .jit import njit
 from .model import AF_Q, AF_SIGN, BC_ST
-from .state import BF_FX, BF_FY, BF_NX, BF_NY, BS_SIG, BS_TAU
+from .state import BF_FX, BF_FY, BF_NX, BF_NY, BS_SIG, BS_TAU, LINKED
 
 #: the antisymmetric part w of ``T^-1 R`` that :func:`average_stress` moves onto the external face
 #: (:data:`dem.surface.MOMENT_TO_FACE`) is gated smoothly, ``w^3 / (w^2 + w0^2)`` with ``w0`` this
@@ -13,7 +13,7 @@ ANTISYM_NOISE = 1e-6
 
 
 @njit(inline="always")
-def gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, plastic, Mi, mt, bst):
+def gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, plastic, Mi, mt, bst, status):
     """Net bond force, moment and the sums of (5) of element i: (Fx, Fy, M, Rxx, Ryy, Rxy) with
     ``R = sum_j q n (x) f`` (``Rxy`` its symmetric part; the antisymmetric part is ``M / 2``).
     :func:`average_stress` turns them into the element's average stress.
@@ -24,7 +24,9 @@ def gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, plastic, Mi, mt, bst):
     each is corrected on the fly by the matched rule (19)-(21), ``f' = M_k f + (1 - M_k) m_k S n``
     with k the end of smaller M (ties: the bond's i), and the bond's owner (its i) stores the
     corrected pair stresses in ``bst``. Both ends compute the same corrected force (Newton's
-    third law); nobody else reads ``bst`` in this pass, so this is race-free."""
+    third law); nobody else reads ``bst`` in this pass, so this is race-free. ``status``: the pair
+    states (fracture, :mod:`dem.fracture`; empty without): an unlinked pair is not corrected (it
+    carries what its contact law allows, and ``bst`` keeps its elastic history)."""
     Fx = 0.0
     Fy = 0.0
     M = 0.0
@@ -47,6 +49,8 @@ def gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, plastic, Mi, mt, bst):
             # would unify to float)
             j = np.int64(adj_nb[k])
             Mk = min(Mii, Mi[j])
+            if Mk < 1.0 and status.shape[0] > 0 and status[b] != LINKED:
+                Mk = 1.0
             if Mk < 1.0:
                 ii = np.int64(i)
                 a = ii if sg > 0.0 else j

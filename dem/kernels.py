@@ -108,6 +108,8 @@ from .state import (
     OUT_SYY,
     OUT_SZZ,
     OUT_T,
+    OUT_WDAMP,
+    OUT_WEXT,
     OUT_WORK,
     S_XX,
     S_XY,
@@ -469,7 +471,9 @@ def contacts(kin, ct, shear_scale, track_work):
     then per pair of ``ct.pair`` its compressive normal stress ``a (r - q_i - q_j)`` along the line
     of centres, damped where ``ct.ctab`` asks, its tangential spring capped by Coulomb friction,
     and adds force, moment and the share ``q n (x) f`` of the average stress to both elements.
-    Returns (work of the carried forces over the step, sum of |f|_1)."""
+    Returns (work over the step: of the elastic normal stress and the carried tangential one, as
+    :func:`_pair` counts an unlinked bond's; the damping's dissipation goes to ``ct.acc``, the
+    slip's share of the tangential work is also in ``ct.acc``; sum of |f|_1)."""
     pair = ct.pair
     row = ct.row
     con = ct.con
@@ -510,6 +514,7 @@ def contacts(kin, ct, shear_scale, track_work):
             St = con[c, 2]
             f = row[c]
             sig = a * gap
+            sel = sig  # (the elastic stress: the work below, as the bonds count it, leaves the damping out)
             if ctab[f, 2] > 0.0:  # damping of the normal motion (never tension)
                 sd = min(sig + ctab[f, 2] * con[c, 5] * dr, 0.0)
                 acc[CA_DAMP] += St * (sd - sig) * dr
@@ -528,8 +533,8 @@ def contacts(kin, ct, shear_scale, track_work):
             else:
                 tc = t_tr
                 code = CT_STICK
-            if track_work:
-                work += St * (0.5 * (cst[c, CS_SIG] + sig) * dr + 0.5 * (t_old + tc) * ds)
+            if track_work:  # (the trapezoid of the elastic normal stress, last step's from the gap then)
+                work += St * (0.5 * (min(sel - a * dr, 0.0) + sel) * dr + 0.5 * (t_old + tc) * ds)
             cst[c, CS_SIG] = sig
             cst[c, CS_TAU] = tc
             cst[c, CS_CODE] = code
@@ -559,15 +564,17 @@ def contacts(kin, ct, shear_scale, track_work):
 
 @njit(inline="always")
 def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask, A,
-             kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc):
+             kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc, status):
     """Gather, stresses and the leapfrog update of element i (see ``elements``; ``fc``: the
-    contact pass's sums, :func:`contacts`, none without a broad phase; ``sc`` = (load
+    contact pass's sums, :func:`contacts`, none without a broad phase; ``status``: the pair
+    states, whose unlinked pairs the plastic correction leaves out; ``sc`` = (load
     factor, dt, local and viscous damping, runaway step, lagged, affine, plastic correction,
-    diagnostics, gravity x and y), scalars); returns (bad, |F|_1 over free DOFs, kinetic energy, volume-weighted
-    stresses xx, yy, xy, zz). Plain arrays, no bundles: see the module docstring (and at most 30
-    arguments: CPython passes more as ``*args``, which numba cannot inline)."""
+    diagnostics, gravity x and y), scalars); returns (bad, |F|_1 over free DOFs, kinetic energy,
+    volume-weighted stresses xx, yy, xy, zz, the work of applied forces, gravity and supports, the
+    damping's dissipation; the last seven on ``diag`` steps only). Plain arrays, no bundles: see
+    the module docstring (and at most 30 arguments: CPython passes more as ``*args``, which numba cannot inline)."""
     load, dt, damp_local, damp_visc, max_step, lagged, affine, plastic, diag, gx, gy = sc
-    r = gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, plastic, Mi, mt, bst)
+    r = gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, plastic, Mi, mt, bst, status)
     fax = fext[i, 0] * load
     fay = fext[i, 1] * load
     fixm = fixmask[i]
@@ -607,6 +614,9 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
     vx0 = vx
     vy0 = vy
     w0 = wi
+    Fx0 = Fx  # (the forces before damping: the energy terms below)
+    Fy0 = Fy
+    M0 = M
     ub = 0.0
     if fixm == 0:
         ub = abs(Fx) + abs(Fy)
@@ -652,13 +662,40 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
     kin[i, K_DUY] = ddy
     kin[i, K_DTH] = dt * wi
     if not diag:  # the diagnostics below cost six divisions: only on the steps that report them
-        return bad, ub, 0.0, 0.0, 0.0, 0.0, 0.0
+        return bad, ub, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     # kinetic energy at the full step: velocities averaged over the two half steps
     ax = 0.5 * (vx + vx0)
     ay = 0.5 * (vy + vy0)
     aw = 0.5 * (wi + w0)
-    ekin = 0.5 * ((ax * ax + ay * ay) / im + aw * aw / inv_J[i])
-    return bad, ub, ekin, sxx / vi, syy / vi, sxy / vi, szz / vi
+    ij = inv_J[i]
+    ekin = 0.5 * ((ax * ax + ay * ay) / im + aw * aw / ij)
+    # energy over this step's motion (dt v; a periodic cell's affine remap left out): the work of the
+    # applied force and gravity on a free component, of the support on a prescribed one (minus the
+    # bonds' and contacts' force on it: its own inertia is left out, prescribe() has already set the
+    # step's velocity), and the dissipation of the damping force of a free component (local: what it
+    # took off the force; viscous: m c v)
+    mx = dt * vx
+    my = dt * vy
+    mw = dt * wi
+    px = fax + gx / im
+    py = fay + gy / im
+    wex = 0.0
+    wdm = 0.0
+    if fixm & 1 == 0:
+        wex += px * mx
+        wdm -= ((Fx - Fx0) - damp_visc * vx0 / im) * mx
+    else:
+        wex -= (Fx0 - px) * mx
+    if fixm & 2 == 0:
+        wex += py * my
+        wdm -= ((Fy - Fy0) - damp_visc * vy0 / im) * my
+    else:
+        wex -= (Fy0 - py) * my
+    if fixm & 4 == 0:
+        wdm -= ((M - M0) - damp_visc * w0 / ij) * mw
+    else:
+        wex -= M0 * mw
+    return bad, ub, ekin, sxx / vi, syy / vi, sxy / vi, szz / vi, wex, wdm
 
 
 @njit(inline="always")
@@ -696,8 +733,10 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
     [vx, vy, omega, theta]. ``ctl`` (:class:`Step`): ``ctl.A`` is the affine remap of the periodic
     cell for this step (used when ``ctl.affine``): every position moves by ``A x`` in addition to
     ``dt v``. Returns (number of runaway or non-finite elements, unbalanced force |F|_1 over free
-    DOFs, kinetic energy, volume-weighted stress sums xx, yy, xy, zz, and when ``ctl.incr`` the
-    largest displacement and rotation increments max(|dux| + |duy|), max |dtheta|).
+    DOFs, kinetic energy, volume-weighted stress sums xx, yy, xy, zz, when ``ctl.incr`` the
+    largest displacement and rotation increments max(|dux| + |duy|), max |dtheta|, and on
+    ``ctl.diag`` steps the work of applied forces, gravity and supports and the damping's
+    dissipation over the step).
 
     ``serial``: the one-thread driver's pass, one parallel region of one iteration, elements in
     order; in the stable scheme (``stable``) it also scatters the next step's volumetric term
@@ -749,17 +788,18 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
     gx = ctl.gx
     gy = ctl.gy
     if serial:
-        res = np.zeros(9)  # the sums of ``elements``, bad elements first
+        res = np.zeros(11)  # the sums of ``elements``, bad elements first
         for _c in prange(1):
             nbad = 0
-            unbal = ekin = vsxx = vsyy = vsxy = vszz = umax = tmax = 0.0
+            unbal = ekin = vsxx = vsyy = vsxy = vszz = umax = tmax = wex = wdm = 0.0
             for ie in range(kin.shape[0]):
                 i = np.uint64(ie)  # (unsigned: no wraparound code)
                 sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag, gx, gy)
                 r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J,
-                             fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc)
+                             fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc, status)
                 nbad, unbal, ekin = nbad + r[0], unbal + r[1], ekin + r[2]
                 vsxx, vsyy, vsxy, vszz = vsxx + r[3], vsyy + r[4], vsxy + r[5], vszz + r[6]
+                wex, wdm = wex + r[7], wdm + r[8]
                 if incr:
                     umax, tmax = max(umax, abs(kin[i, K_DUX]) + abs(kin[i, K_DUY])), max(tmax, abs(kin[i, K_DTH]))
                 if stable:  # (fracture: its own compiled loop, the elastic one is left as it was)
@@ -770,9 +810,9 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
                         _scatter_next(i, kin, adj_ptr, adj_mid, adj_b, adj_nb, adj_f, adj_o, bf, dHn, nxt, affine,
                                       False, status)
             res[0] = nbad
-            for k, v in enumerate((unbal, ekin, vsxx, vsyy, vsxy, vszz, umax, tmax)):
+            for k, v in enumerate((unbal, ekin, vsxx, vsyy, vsxy, vszz, umax, tmax, wex, wdm)):
                 res[k + 1] = v
-        return int(res[0]), res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8]
+        return int(res[0]), res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8], res[9], res[10]
     bad = 0
     unbal = 0.0
     ekin = 0.0
@@ -782,11 +822,13 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
     vszz = 0.0
     umax = 0.0
     tmax = 0.0
+    wex = 0.0
+    wdm = 0.0
     for ie in prange(kin.shape[0]):
         i = np.uint64(ie)
         sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag, gx, gy)
         r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask,
-                     A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc)
+                     A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc, status)
         bad += r[0]
         unbal += r[1]
         ekin += r[2]
@@ -794,10 +836,12 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
         vsyy += r[4]
         vsxy += r[5]
         vszz += r[6]
+        wex += r[7]
+        wdm += r[8]
         if incr:
             umax = max(umax, abs(kin[i, K_DUX]) + abs(kin[i, K_DUY]))
             tmax = max(tmax, abs(kin[i, K_DTH]))
-    return bad, unbal, ekin, vsxx, vsyy, vsxy, vszz, umax, tmax
+    return bad, unbal, ekin, vsxx, vsyy, vsxy, vszz, umax, tmax, wex, wdm
 
 
 @njit
@@ -975,7 +1019,7 @@ def _trial_of(e, ax, ay, axy, acc, tp):
     syy = (acc[e, 1] + ay) * vi
     sxy = (acc[e, 2] + axy) * vi
     if cslot[e] >= 0:  # a cell its bonds do not close (dem.surface): gathered again, with its face
-        r = gather(e, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, False, Mi, mt, bst)
+        r = gather(e, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, False, Mi, mt, bst, bst[:0, 0])
         sxx, syy, sxy = average_stress(e, r, fext[e, 0] * load, fext[e, 1] * load, fixmask[e], Vinv, cslot, tinv,
                                        qn)
     trial_stress(e, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl, marg)
@@ -1117,6 +1161,8 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct):
     t = par.t0
     dt = par.dt
     work = 0.0
+    wext = 0.0
+    wdmp = 0.0
     vol = 0.0
     for i in range(n):
         vol += 1.0 / el.Vinv[i]
@@ -1190,6 +1236,11 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct):
         tmax = r[8]
         t += dt
         st = _finish_step(t, mo.out, work, fsum, r, vol, par.stop_ratio, step, diag)
+        if sw.track_work:  # (energy: every step is a diag step)
+            wext += r[9]
+            wdmp += r[10]
+            mo.out[OUT_WEXT] = wext
+            mo.out[OUT_WDAMP] = wdmp
         if st != OK and st != CONVERGED:
             status, nbad, done = st, r[0], step + 1
             break

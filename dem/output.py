@@ -20,7 +20,7 @@ from scene.io import atomic_write as _atomic_write
 from scene.io import atomic_write_text as _atomic_write_text
 from scene.io import remove_stale_temporaries
 
-from .fracture import MODES, cracks, damage, energies
+from .fracture import MODES, cracks, damage, energies, touching
 
 POINT_FIELDS = ("displacement", "velocity", "sxx", "syy", "sxy", "szz", "mean_stress", "intensity",
                 "radius", "material_id", "rotation", "equivalent_plastic_strain", "return_coefficient", "damage")
@@ -84,6 +84,24 @@ def write_cracks_vtu(path, sim):
     pts[1::2, 1] = c["y"] + c["half_length"] * ty
     cells = [("line", np.arange(2 * n, dtype=np.int64).reshape(-1, 2))]
     data = {k: [np.asarray(c[k], float)] for k in CRACK_FIELDS}
+    mesh = meshio.Mesh(pts, cells, cell_data=data)
+    atomic_write(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"), mode=None)
+
+
+def write_contacts_vtu(path, sim):
+    """The touching contacts as VTK line cells from element i to element j (unlinked bonds in
+    contact and the broad phase's contacts, :func:`dem.fracture.touching`), with the cell data
+    ``normal`` and ``tangential`` (force on i, N; normal < 0 presses), ``state`` (1 stick, 2
+    slip) and ``kind`` (0 a bond, 1 a contact of the broad phase): ParaView draws the force chains."""
+    import meshio
+
+    c = touching(sim)
+    n = len(c["i"])
+    pts = np.zeros((2 * n, 3))
+    pts[0::2, :2] = sim.state.x[c["i"]]
+    pts[1::2, :2] = sim.state.x[c["j"]]
+    cells = [("line", np.arange(2 * n, dtype=np.int64).reshape(-1, 2))]
+    data = {k: [np.asarray(c[k], float)] for k in ("normal", "tangential", "state", "kind")}
     mesh = meshio.Mesh(pts, cells, cell_data=data)
     atomic_write(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"), mode=None)
 
@@ -174,11 +192,12 @@ class VtuWriter:
         fname = f"{self.prefix}_{k:05d}.vtu"
         write_vtu(self.out_dir / fname, sim.state.x, frame_data(sim))
         self.entries.append((t, fname))
-        if sim.contacts:  # the crack path of this frame beside it, with its own index
-            write_cracks_vtu(self.out_dir / f"{self.prefix}_cracks_{k:05d}.vtu", sim)
-            atomic_write_text(self.out_dir / f"{self.prefix}_cracks.pvd",
-                              pvd_text([(tt, f.replace(self.prefix + "_", self.prefix + "_cracks_", 1))
-                                        for tt, f in self.entries]))
+        if sim.contacts:  # the crack path and the contacts of this frame beside it, with their own indexes
+            for kind, write in (("cracks", write_cracks_vtu), ("contacts", write_contacts_vtu)):
+                write(self.out_dir / f"{self.prefix}_{kind}_{k:05d}.vtu", sim)
+                atomic_write_text(self.out_dir / f"{self.prefix}_{kind}.pvd",
+                                  pvd_text([(tt, f.replace(self.prefix + "_", f"{self.prefix}_{kind}_", 1))
+                                            for tt, f in self.entries]))
         atomic_write_text(self.pvd_path, pvd_text(self.entries))
         return self.out_dir / fname
 

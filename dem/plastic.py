@@ -299,7 +299,7 @@ def trial(topo, el, mat, pstress, s, bs, pl, marg, loads, load):
     sint_tr = pl.sint_tr
     szz_pl = pl.szz_pl
     for i in prange(Vinv.shape[0]):
-        r = gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, False, Mi, mt, bst)
+        r = gather(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, False, Mi, mt, bst, bst[:0, 0])
         sxx, syy, sxy = average_stress(i, r, fext[i, 0] * load, fext[i, 1] * load, fixmask[i], Vinv, cslot, tinv, qn)
         trial_stress(i, sxx, syy, sxy, nuzz, s, mat_id, hcode, hpar, G3, Ey, pstress, ep, Mi, mt, sint_tr, szz_pl,
                      marg)

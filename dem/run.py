@@ -140,7 +140,7 @@ def load_checkpoint(sim, path) -> dict:
         raise CheckpointError(f"checkpoint {str(path)!r} has arrays of the wrong shape for this scene")
     sim.state = state
     if "out" in meta:
-        sim.report[:] = meta["out"]
+        sim.report[:len(meta["out"])] = meta["out"]  # (a checkpoint of before the energy columns: fewer)
     if "history" in meta and np.size(meta["history"]):
         sim.history.rows = [list(r) for r in np.atleast_2d(meta["history"])]
     if "prog_t" in meta:

@@ -24,7 +24,7 @@ from .boundary import build_boundary
 from .model import build_model
 from .packing import make_packing
 from .progress import Progress
-from .state import State
+from .state import OUT_COLS, OUT_WDAMP, OUT_WEXT, State
 
 #: ``kernel="auto"`` steps scenes of fewer elements with the one-thread kernel whatever the thread
 #: count: there the parallel passes' thread launches (three or four per step) cost more than the
@@ -44,7 +44,10 @@ class SimulationError(RuntimeError):
 @dataclass
 class History:
     rows: list = field(default_factory=list)
-    columns = ("t", "load", "unbalanced_ratio", "kinetic", "work", "Sxx", "Syy", "Sxy", "Szz")
+    # (work: the internal work of the call; internal_work, external_work, damping: the running totals of
+    # State.work, wext, wdamp, the last two counted on energy-tracking calls only)
+    columns = ("t", "load", "unbalanced_ratio", "kinetic", "work", "Sxx", "Syy", "Sxy", "Szz", "internal_work",
+               "external_work", "damping")
 
     def as_array(self):
         return np.array(self.rows) if self.rows else np.zeros((0, len(self.columns)))
@@ -81,7 +84,7 @@ class Simulation:
             omega1 = math.pi * float(np.min(self.model.wave_speeds()[1])) / (2.0 * max(x1 - x0, y1 - y0))
             self.damp_visc = 2.0 * d.damping_coefficient * omega1
         self.max_step = 0.05 * float(np.min(self.packing.d))
-        self._out = np.zeros(8)
+        self._out = np.zeros(OUT_COLS)
         self._prog = None
         self.prog_t = np.asarray(scene.loading.times, float)
         self.prog_f = np.asarray(scene.loading.factors, float)
@@ -193,6 +196,9 @@ class Simulation:
                 s.t = float(self._out[0])
                 s.step += int(nd)
                 s.work += float(self._out[3])
+                if track_work:
+                    s.wext += float(self._out[OUT_WEXT])
+                    s.wdamp += float(self._out[OUT_WDAMP])
         finally:
             if serial and threads > 1:
                 numba.set_num_threads(threads)
@@ -202,7 +208,7 @@ class Simulation:
         if status != kernels.OK:
             self._good = None
             self._blow_up(status, good, s.step)
-        self.history.rows.append([s.t, self.load_factor(), *self._out[1:]])
+        self.history.rows.append([s.t, self.load_factor(), *self._out[1:8], s.work, s.wext, s.wdamp])
         return int(done)
 
     def _blow_up(self, status, good, step):
@@ -363,6 +369,48 @@ class Simulation:
     def energy(self):
         """(kinetic, internal work) in J; their sum is conserved without damping and loads."""
         return self.kinetic_energy, self.state.work
+
+    def elastic_energy(self) -> float:
+        """The elastic energy the pairs store now (J): ``S (sigma^2 / a + tau^2 / (k a)) / 2`` per bond
+        of the stresses it carries (an unlinked one its compressive part), a = 1 / (q_i hG_i + q_j
+        hG_j), k the shear scale, plus the broad phase's contacts'."""
+        from .model import BC_A, BC_ST
+        from .state import LINKED
+
+        s, m = self.state, self.model
+        sig = s.bst[:, 1]
+        if self.contacts:
+            sig = np.where(s.status != LINKED, np.minimum(sig, 0.0), sig)
+        a, St = m.bcon[:, BC_A].astype(float), m.bcon[:, BC_ST].astype(float)
+        e = 0.5 * float(np.sum(St * (sig ** 2 / a + s.bst[:, 2] ** 2 / (m.shear_scale * a))))
+        return e + (self.broad.energy() if self.broad is not None else 0.0)
+
+    def energy_balance(self, kinetic0=0.0) -> dict:
+        """The energy account so far (J), from the running totals of energy-tracking calls
+        (``advance(..., track_work=True)``; ``kinetic0``: the kinetic energy given at the start):
+        ``external`` (applied forces, gravity and supports), ``kinetic`` (now), ``internal`` (the
+        work of bonds and contacts: their elastic energy plus what friction, breaking and plastic
+        flow took), ``damping`` (local and viscous), ``contact_damping`` (of touching pairs' normal
+        motion: not in the internal work), the parts of the internal work that
+        :func:`dem.fracture.energies` records (``fracture``, ``friction``), ``stored`` (internal
+        less those: the elastic energy, and in plastic scenes with the plastic dissipation) and
+        ``residual`` = kinetic0 + external - kinetic - internal - damping - contact_damping (the
+        integrator's error: first order in the step where contacts start and end, measured in
+        tests/test_contacts.py and tests/test_fragmentation.py), and ``elastic``, the elastic energy
+        the pairs store now computed from their stresses (bonds ``S (sigma^2 / a + tau^2 / (k a)) /
+        2`` of what they carry, and the contacts'): ``stored`` exceeds it by what the incremental
+        pair law does not store (its work at a contact's start and end within a step, the turning of
+        unlinked faces)."""
+        from .fracture import energies
+
+        s = self.state
+        e = energies(self)
+        out = dict(external=s.wext, kinetic=self.kinetic_energy, internal=s.work, damping=s.wdamp,
+                   fracture=e["fracture"], friction=e["friction"], contact_damping=e["contact_damping"])
+        out["stored"] = s.work - e["fracture"] - e["friction"]
+        out["elastic"] = self.elastic_energy()
+        out["residual"] = kinetic0 + s.wext - self.kinetic_energy - s.work - s.wdamp - e["contact_damping"]
+        return out
 
 
 def _mixed_control(scene, free):

@@ -50,8 +50,10 @@ CT_APART, CT_STICK, CT_SLIP = 0, 1, 2
 # largest travel of an element since the list was built (m, a bound: the sum of each step's largest
 # increment)
 CA_FRIC, CA_DAMP, CA_SLIP, CA_TRAVEL = 0, 1, 2, 3
-# the report the kernels write (Simulation.report)
-OUT_T, OUT_RATIO, OUT_EKIN, OUT_WORK, OUT_SXX, OUT_SYY, OUT_SXY, OUT_SZZ = range(8)
+# the report the kernels write (Simulation.report): ..., and on energy-tracking calls the work of the
+# applied forces, gravity and supports and the dissipation of local and viscous damping over the call
+OUT_T, OUT_RATIO, OUT_EKIN, OUT_WORK, OUT_SXX, OUT_SYY, OUT_SXY, OUT_SZZ, OUT_WEXT, OUT_WDAMP = range(10)
+OUT_COLS = 10
 
 #: per-element motion and the periodic cell (``out``: the report of the last step)
 Motion = namedtuple("Motion", ["kin", "vel", "s", "f", "m_prev", "dm", "H_prev", "E_free", "out"])
@@ -86,7 +88,9 @@ class State:
     cacc: np.ndarray = None     # (4,) their dissipation, slip and the travel since the list was built: CA_*
     t: float = 0.0
     step: int = 0
-    work: float = 0.0   # internal work done on the bonds, J
+    work: float = 0.0   # internal work done on the bonds (and contacts), J
+    wext: float = 0.0   # work of applied forces, gravity and supports (energy-tracking calls), J
+    wdamp: float = 0.0  # dissipation of local and viscous damping (energy-tracking calls), J
     dm_ready: bool = False  # dm already holds the next step's volumetric term (one-thread kernel)
 
     def __post_init__(self):
@@ -160,6 +164,7 @@ class State:
         for name in _ARRAYS:
             np.copyto(getattr(other, name), getattr(self, name))
         other.t, other.step, other.work, other.dm_ready = self.t, self.step, self.work, self.dm_ready
+        other.wext, other.wdamp = self.wext, self.wdamp
         return other
 
     def copy(self) -> State:

@@ -31,11 +31,6 @@ def unsupported(scene, solver: str) -> list[SceneError]:
         if scene.geometry.periodic:
             out.append(SceneError(f"the broad phase of dem.contacts = {scene.dem.contacts!r} does not support a "
                                   "periodic cell yet; use dem.contacts = \"bonds\"", "dem.contacts"))
-    if solver == "dem" and scene.physics.fracture:
-        if scene.plastic:
-            out.append(SceneError("fracture of elastic-plastic materials is not supported yet (the plastic correction "
-                                  "of the pair forces does not know unlinked pairs); use physics.fracture = false or "
-                                  "physics.plasticity = \"off\"", "physics.fracture"))
     return out
 
 

@@ -15,7 +15,7 @@ from dem.state import BF_FX, BF_FY, BF_NX, BF_NY, BS_SIG, BS_TAU, CS_SIG, CS_TAU
 from scene import SceneError, scene_from_dict
 from scene.support import require
 
-W, C, H, RHO, E, NU = 0.4, 0.05, 0.1, 2500.0, 1e7, 0.25
+W, C, H, RHO, E, NU = 0.6, 0.05, 0.1, 2500.0, 1e7, 0.25
 
 
 def column(d=0.005, mu=0.5, damping=0.1, contact_damping=0.3, t_end=0.6, dt_safety=0.8, gravity=-9.81, floor=True,
@@ -105,6 +105,7 @@ def balance(sim, y0):
     sc = np.where(s.status != LINKED, np.minimum(s.bst[:, BS_SIG], 0.0), s.bst[:, BS_SIG])
     a, St = m.bcon[:, BC_A].astype(float), m.bcon[:, BC_ST].astype(float)
     bonds = 0.5 * np.sum(St * (sc ** 2 / a + s.bst[:, BS_TAU] ** 2 / (m.shear_scale * a)))
+    assert bonds + sim.broad.energy() == pytest.approx(sim.elastic_energy(), rel=1e-12)
     e = energies(sim)
     return dpe, dpe - sim.kinetic_energy - bonds - e["contact_elastic"] - e["friction"] - e["contact_damping"]
 
@@ -209,30 +210,53 @@ def test_column_collapses_into_a_heap_at_rest_without_tension_or_missed_contacts
     assert sim.broad.builds < sim.state.step / 20  # (... only when the travel bound passed half the skin)
 
 
+def test_the_floor_carries_the_heap_s_weight_and_the_contacts_file_shows_the_forces(heap, tmp_path):
+    import meshio
+
+    from dem.fracture import touching
+    from dem.output import write_contacts_vtu
+
+    sim = heap[0]
+    m = 1.0 / sim.model.inv_m
+    # statics of the heap at rest (measured: 0.15 % above the weight, a grain still settling)
+    assert sim.reaction("edge0")[1] == pytest.approx(9.81 * m.sum(), rel=5e-3)
+    c = touching(sim)
+    assert len(c["i"]) > sim.n and np.all(c["normal"] <= 0.0) and set(np.unique(c["kind"])) == {0.0, 1.0}
+    write_contacts_vtu(tmp_path / "c.vtu", sim)
+    mesh = meshio.read(tmp_path / "c.vtu")
+    assert len(mesh.cells[0].data) == len(c["i"])
+    assert np.allclose(mesh.cell_data["normal"][0], c["normal"])
+
+
 def test_the_check_finds_missed_contacts_when_the_list_is_not_rebuilt():
     sim = Simulation(column(t_end=0.15), kernel="serial")
     _, miss = run_checked(sim, broken=True)
     assert miss > 10
 
 
-def test_friction_holds_the_heap_steeper_than_without():
-    """Angle of repose against mu (hex grains, d = 5 mm, 0.6 s; measured flank angles 18.4, 26.0,
-    27.0 and 21.1 degrees at mu = 0, 0.1, 0.5, 1: the monodisperse hex heap is partly a crystal,
-    whose 60-degree rows hold without friction, so the angle is not monotonic in mu at this
-    resolution). Frictionless grains do not come to rest on the floor; frictional ones do."""
-    sims = {}
-    for mu in (0.0, 0.5):
-        sims[mu] = heap_sim = Simulation(column(mu=mu, t_end=0.6), kernel="serial")
-        run_checked(heap_sim, chunk=2000)
-    a0, a5 = flank_angle(sims[0.0], 0.005), flank_angle(sims[0.5], 0.005)
-    assert a5 > a0 + 4.0 and 10.0 < a0 < a5 < 40.0
-    assert sims[0.0].kinetic_energy > 1e6 * sims[0.5].kinetic_energy
+def test_friction_holds_the_heap_together():
+    """Angle of repose against mu, recorded (hex grains, d = 5 mm, 0.6 s): the flank angle (25-75 %
+    of the height) measured 24.8-32.3, 19.1-20.1, 19.5-23.8 and 22.6-28.4 degrees at mu = 0, 0.1,
+    0.5 and 1 over two steps (dt_safety 0.8, 0.7): a collapse is chaotic (round-off in the compiled
+    kernels changes the heap) and the monodisperse hex heap is in part a crystal whose 60-degree
+    rows stand without friction, so the angle is no stable measure at this resolution. Asserted:
+    frictional grains spread less than frictionless ones (mean distance from the column's axis,
+    measured 0.0738-0.0744 m at mu = 1 against 0.0782-0.0789 m at mu = 0)."""
+    spread = {}
+    for mu in (0.0, 1.0):
+        sim = Simulation(column(mu=mu, t_end=0.6), kernel="serial")
+        worst, miss = run_checked(sim, chunk=2000)
+        assert worst == 0.0 and miss == 0
+        x = sim.state.kin[(sim.bc.fixmask == 0) & (sim.state.kin[:, 1] > 0.0)]
+        spread[mu] = float(np.mean(np.abs(x[:, 0] - W / 2)))
+        print(f"mu = {mu}: flank angle {flank_angle(sim, 0.005):.1f} degrees, spread {spread[mu]:.4f} m")
+    assert spread[1.0] < 0.97 * spread[0.0]
 
 
 def test_energy_balance_of_the_collapse_converges_with_the_step():
     """Without local damping: the potential energy released = kinetic + elastic + friction +
     contact damping, up to the leapfrog's first-order error at contact onsets (measured, mu = 0, no
-    damping: 3.0 %, 0.94 %, 0.19 % at dt_safety 0.8, 0.2, 0.05)."""
+    damping: 3.0 %, 1.2 %, 0.27 % at dt_safety 0.8, 0.2, 0.05)."""
     res = {}
     for safety in (0.8, 0.2):
         sim = Simulation(column(mu=0.0, damping=0.0, contact_damping=0.0, t_end=0.3, dt_safety=safety),
@@ -243,6 +267,26 @@ def test_energy_balance_of_the_collapse_converges_with_the_step():
         res[safety] = r / dpe
     assert abs(res[0.2]) < 0.015
     assert abs(res[0.8]) > 2.0 * abs(res[0.2])  # (first order: the residual is the step's)
+
+
+def test_energy_account_with_damping_closes_as_the_step_shrinks():
+    """The running account of energy-tracking calls (Simulation.energy_balance): the work of gravity
+    equals the potential energy released, and it equals kinetic + internal work + local damping +
+    contact damping up to a residual first order in the step (measured, local damping 0.1, contact
+    damping 0.3, mu = 0.5, 0.3 s: -5.6 % / -1.1 % at dt_safety 0.8 / 0.2)."""
+    res = {}
+    for safety in (0.8, 0.2):
+        sim = Simulation(column(t_end=0.3, dt_safety=safety), kernel="serial")
+        y0 = sim.state.kin[:, 1].copy()
+        while sim.state.t < 0.3 - 0.5 * sim.dt:
+            sim.advance(500, track_work=True)
+        e = sim.energy_balance()
+        dpe, _ = balance(sim, y0)
+        assert e["external"] == pytest.approx(dpe, rel=1e-9)
+        assert e["damping"] > 0.3 * dpe and e["contact_damping"] > 0.2 * dpe and e["friction"] > 0.1 * dpe
+        res[safety] = e["residual"] / dpe
+    assert abs(res[0.2]) < 0.02 and abs(res[0.8]) > 3.0 * abs(res[0.2])
+    assert sim.history.as_array()[-1, -2] == pytest.approx(e["external"])  # (the history's running totals)
 
 
 def test_momentum_of_a_free_granular_body_is_conserved():

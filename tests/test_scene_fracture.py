@@ -560,14 +560,17 @@ def test_kernel_coefficients_check_fails_on_a_wrong_coefficient():
     assert not np.allclose(kernel_form(w, *RNG_STATES), crit.value(*RNG_STATES), rtol=1e-6, atol=0)
 
 
-def test_dem_refuses_fracture_of_an_elastic_plastic_material():
-    """Acceptance 10: fracture with a model the DEM cannot run it with (plasticity) is refused,
-    naming physics.fracture, before anything is built; the closed surface is accepted."""
+def test_dem_refuses_a_broad_phase_it_cannot_run_and_accepts_plastic_fracture():
+    """Acceptance 10: fracture with a scheme the DEM cannot run it with (the broad phase in a
+    periodic cell, or without physics.fracture) is refused, naming dem.contacts, before anything is
+    built; fracture of an elastic-plastic material (tests/test_plastic_fracture.py) and the closed
+    surface are accepted."""
     from benchmarks.dem_speed import bench_scene
     from dem.simulation import Simulation
     from scene.support import unsupported
 
     with pytest.raises(SceneError) as e:
-        Simulation(bench_scene(100, plastic="idle", fracture=True))
-    assert e.value.path == "physics.fracture" and "elastic-plastic" in str(e.value)
+        Simulation(bench_scene(100, fracture=False).with_(dem={"contacts": "all"}))
+    assert e.value.path == "dem.contacts" and "physics.fracture" in str(e.value)
+    assert unsupported(bench_scene(100, plastic="idle", fracture=True), "dem") == []
     assert unsupported(bench_scene(100, surface="closed", fracture=True), "dem") == []
