@@ -799,7 +799,8 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
                              fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc, status)
                 nbad, unbal, ekin = nbad + r[0], unbal + r[1], ekin + r[2]
                 vsxx, vsyy, vsxy, vszz = vsxx + r[3], vsyy + r[4], vsxy + r[5], vszz + r[6]
-                wex, wdm = wex + r[7], wdm + r[8]
+                if diag:  # (the energy terms: zero on other steps, and not summed)
+                    wex, wdm = wex + r[7], wdm + r[8]
                 if incr:
                     umax, tmax = max(umax, abs(kin[i, K_DUX]) + abs(kin[i, K_DUY])), max(tmax, abs(kin[i, K_DTH]))
                 if stable:  # (fracture: its own compiled loop, the elastic one is left as it was)
@@ -836,8 +837,9 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
         vsyy += r[4]
         vsxy += r[5]
         vszz += r[6]
-        wex += r[7]
-        wdm += r[8]
+        if diag:
+            wex += r[7]
+            wdm += r[8]
         if incr:
             umax = max(umax, abs(kin[i, K_DUX]) + abs(kin[i, K_DUY]))
             tmax = max(tmax, abs(kin[i, K_DTH]))
