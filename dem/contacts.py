@@ -184,18 +184,22 @@ class ContactList:
             self.refresh()
 
     def refresh(self):
-        """The bundle of the pairs in ``sim.state`` (after a build, or a checkpoint's restore)."""
+        """The bundle of the pairs in ``sim.state`` (after a build, or a checkpoint's restore): the
+        pairs' constants are computed again only when the pair list is another array than last time
+        (every ``advance`` calls this)."""
         s, m = self.sim.state, self.sim.model
-        i, j = s.cpair[:, 0], s.cpair[:, 1]
-        qi, qj = self.rad[i], self.rad[j]
-        St = 2.0 * m.thickness * np.minimum(qi, qj) / math.sqrt(3.0)
-        a = 1.0 / (qi * self.hG[i] + qj * self.hG[j])
-        ms = self.mass[i] * self.mass[j] / (self.mass[i] + self.mass[j])
-        con = np.column_stack([a, qi + qj, St, qi, qj, 2.0 * np.sqrt(a * St * ms) / St])
-        row = (m.mat_id[i].astype(np.int64) * self.n_mat + m.mat_id[j]).astype(np.int32)
+        if self.bundle is None or self.bundle.pair is not s.cpair:
+            i, j = s.cpair[:, 0], s.cpair[:, 1]
+            qi, qj = self.rad[i], self.rad[j]
+            St = 2.0 * m.thickness * np.minimum(qi, qj) / math.sqrt(3.0)
+            a = 1.0 / (qi * self.hG[i] + qj * self.hG[j])
+            ms = self.mass[i] * self.mass[j] / (self.mass[i] + self.mass[j])
+            con = np.ascontiguousarray(np.column_stack([a, qi + qj, St, qi, qj, 2.0 * np.sqrt(a * St * ms) / St]))
+            row = (m.mat_id[i].astype(np.int64) * self.n_mat + m.mat_id[j]).astype(np.int32)
+        else:
+            con, row = self.bundle.con, self.bundle.row
         self.ctab[:, 2] = self.sim.scene.dem.contact_damping / self.sim.dt
-        self.bundle = Contacts(s.cpair, row, np.ascontiguousarray(con), s.cst, self.ctab, self.fc, s.cacc,
-                               0.5 * self.skin)
+        self.bundle = Contacts(s.cpair, row, con, s.cst, self.ctab, self.fc, s.cacc, 0.5 * self.skin)
         return self.bundle
 
     def rebuild(self):

@@ -24,7 +24,7 @@ from .boundary import build_boundary
 from .model import build_model
 from .packing import make_packing
 from .progress import Progress
-from .state import OUT_COLS, OUT_WDAMP, OUT_WEXT, State
+from .state import CA_TRAVEL, OUT_COLS, OUT_WDAMP, OUT_WEXT, State
 
 #: ``kernel="auto"`` steps scenes of fewer elements with the one-thread kernel whatever the thread
 #: count: there the parallel passes' thread launches (three or four per step) cost more than the
@@ -168,7 +168,7 @@ class Simulation:
         if self.contacts:  # contact damping per step (the kernels read zeta / dt; dt may change)
             m.ftab[:, 7] = self.scene.dem.contact_damping / self.dt
         if self.broad is not None:
-            ct = self.broad.rebuild() if s.cacc[3] > self.broad.skin / 2 else self.broad.refresh()
+            ct = self.broad.rebuild() if s.cacc[CA_TRAVEL] > self.broad.skin / 2 else self.broad.refresh()
         else:
             ct = self._no_contacts
         threads = numba.get_num_threads()
