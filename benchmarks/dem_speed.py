@@ -55,7 +55,12 @@ def bench_scene(n_target: int, mean_stress="stable", model="many-body", plastic=
                                  **extra))
 
 
-def measure(n_target: int, threads: int, steps: int = 0, repeats: int = 5, **kw) -> dict:
+def measure(n_target: int, threads: int, steps: int = 0, repeats: int = 5, fracture_test: str = "bounded",
+            **kw) -> dict:
+    """``fracture_test`` (with ``fracture``): "bounded", the kernels' own (a pair whose pair tensor
+    cannot reach its strength skips the test, :func:`dem.fracture.bound_factor`: here every pair,
+    the criterion being 1e30 Pa), or "every": the bound set to 0, so that every pair is tested
+    each step (dem.kernels._break_pass), as in a scene loaded near its strength everywhere."""
     import numba
 
     from dem.simulation import Simulation
@@ -71,6 +76,8 @@ def measure(n_target: int, threads: int, steps: int = 0, repeats: int = 5, **kw)
         packing = Packing(p.x, p.d, p.area, e.astype(np.int32), e.astype(np.int32), e, e, e, np.zeros((0, 2)),
                           None, p.kind)
     sim = Simulation(bench_scene(n_target, **kw), packing=packing)
+    if kw.get("fracture") and fracture_test == "every":
+        sim.model.fstr[:, 2] = 0.0
     rng = np.random.default_rng(0)
     sim.state.v[:] = 1e-6 * rng.standard_normal(sim.state.v.shape)
     if kw.get("granular"):  # stirred: the largest travel bound passes half the skin about every 100 steps
@@ -116,6 +123,8 @@ def main(argv=None):
                     help="dem.surface: the paper's (5) or the closed surface cells (dem.surface)")
     ap.add_argument("--fracture", action="store_true",
                     help="a fracture-capable scene where nothing breaks (criterion evaluated every step)")
+    ap.add_argument("--fracture-test", default="bounded", choices=["bounded", "every"],
+                    help="with --fracture: every: every pair tested each step (the bound off)")
     ap.add_argument("--granular", choices=["broken", "loose"],
                     help="grains, the broad phase on, stirred: every bond broken, or no bond at all")
     ap.add_argument("--json", default="")
@@ -128,6 +137,8 @@ def main(argv=None):
             kw = dict(surface=a.surface) if a.surface != "bonded" else {}  # (older trees: no such setting)
             if a.fracture:
                 kw["fracture"] = True
+                if a.fracture_test != "bounded":
+                    kw["fracture_test"] = a.fracture_test
             if a.granular:
                 kw["granular"] = a.granular
             r = measure(int(n), th, repeats=a.repeats, mean_stress=a.mean_stress, model=a.model, plastic=a.plastic,

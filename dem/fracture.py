@@ -32,6 +32,8 @@ input on a sliding block that chatters.)
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .state import (
@@ -57,9 +59,10 @@ MODES = ("tension", "shear", "compression-shear")
 
 def bond_tables(scene, packing, mat_id, mass, k_n, St):
     """(fid, fstr, ftab, status0) for ``dem.model.Model``: each bond's row of ``ftab`` (one row
-    per pair of materials that occurs); per bond its strength factor (Weibull scatter of the
-    pair's fracture data, else 1) and the factor 2 sqrt(k_n m* / S_t) of its contact's critical
-    damping (``k_n`` the pair's stiffness, Pa/m, m* the reduced mass, S_t the face area); the
+    per pair of materials that occurs); per bond its strength factor fs (Weibull scatter of the
+    pair's fracture data, else 1), the factor 2 sqrt(k_n m* / S_t) of its contact's critical
+    damping (``k_n`` the pair's stiffness, Pa/m, m* the reduced mass, S_t the face area) and fs / L
+    (:func:`bound_factor`; inf where the pair never breaks), all float32; the
     rows [criterion code (-1: the pair never breaks), its four parameters, mu_s, mu_k, contact
     damping / dt (0 here)] and the initial pair states (``SEPARATED`` across an interface
     that starts unlinked: such pairs touch when the pair law puts them in compression)."""
@@ -69,7 +72,7 @@ def bond_tables(scene, packing, mat_id, mass, k_n, St):
     key = lo.astype(np.int64) * nm + hi
     pairs, fid = np.unique(key, return_inverse=True)
     ftab = np.zeros((len(pairs), 8))
-    fstr = np.ones((packing.n_bonds, 2), np.float32)
+    fstr = np.ones((packing.n_bonds, 3), np.float32)
     mi_, mj_ = mass[packing.bi], mass[packing.bj]
     fstr[:, 1] = 2.0 * np.sqrt(k_n * (mi_ * mj_ / (mi_ + mj_)) / St)
     status0 = np.full(packing.n_bonds, LINKED, np.int8)
@@ -90,10 +93,39 @@ def bond_tables(scene, packing, mat_id, mass, k_n, St):
             fstr[sel, 0] *= fr.energy_factors(E_eff, np.linalg.norm(packing.bond_vectors()[sel], axis=1))
         if scene.pair_state(a, b) == "unlinked":
             status0[sel] = SEPARATED
+        # the bound below which the kernels skip the pair tensor: fs / L, rounded down
+        if fr is None:
+            fstr[sel, 2] = np.inf
+        else:
+            L = bound_factor(fr.criterion.code, fr.criterion.coefficients)
+            fstr[sel, 2] = _below(fstr[sel, 0].astype(np.float64) / L)
     status0[crossing(packing, scene.cracks)] = SEPARATED
     if scene.dem.contacts == "granular":  # (a packing of loose grains: no bond holds)
         status0[:] = SEPARATED
     return np.ascontiguousarray(fid, np.int32), fstr, ftab, status0
+
+
+def bound_factor(code, c) -> float:
+    """L with criterion value <= L max(|sxx|, |syy|, |szz|, |sxy|) for every stress (the kernels'
+    form, :func:`dem.kernels._criterion`, coefficients ``c``): a bond whose pair tensor has no
+    component above fs / L cannot break. With every component at most m in magnitude, s_int <=
+    sqrt(7) m (the deviatoric sum is largest at a corner such as (m, m, -m): 0.5 * 8 m^2, plus
+    3 m^2 of shear) and |I1| <= 3 m (HMH, Drucker-Prager); the in-plane centre is at most m and
+    the radius sqrt(2) m, so |s1|, |s3| <= (1 + sqrt(2)) m (Mohr-Coulomb, its cut-off c2 s1
+    too). Made 1e-6 larger against round-off."""
+    c0, c1, c2 = abs(float(c[0])), abs(float(c[1])), max(float(c[2]), 0.0)
+    if code < 2:
+        L = c0 * math.sqrt(7.0) + 3.0 * c1
+    else:
+        p = 1.0 + math.sqrt(2.0)
+        L = max(2.0 * p * (c0 + c1), p * c2)
+    return L * (1.0 + 1e-6)
+
+
+def _below(x):
+    """float32 values not above float64 ``x`` (rounded toward zero)."""
+    y = np.asarray(x, np.float64).astype(np.float32)
+    return np.where(y.astype(np.float64) > x, np.nextafter(y, np.float32(0)), y)
 
 
 def _plane_modulus(mat, plane):

@@ -271,89 +271,157 @@ def _criterion(ftab, f, sxx, syy, szz, sxy):
 
 
 @njit(inline="always")
-def _contact(b, s, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, tnow, dr,
-             t_old):
-    """Fracture and the contact law of bond b (:mod:`dem.fracture`) after its pair law gave
-    (``s_new``, ``t_new``): returns the (sigma, tau) the pair carries this step.
+def _rbound(s, i):
+    """R_i = max(max(|sxx|, |syy|) + |sxy|, |szz|) of element i's stress: |t.s.t| <= R_i for every
+    unit t (the fracture bound of :func:`_contact`)."""
+    return max(max(abs(s[i, S_XX]), abs(s[i, S_YY])) + abs(s[i, S_XY]), abs(s[i, S_ZZ]))
 
-    A linked pair breaks when its criterion on the pair stress tensor (23) reaches its strength
-    (``fstr[b, 0]``, the Weibull factor): in the pair's frame (x' = t, y' = n) sigma_y'y' and
-    sigma_x'y' are the pair's own sigma and tau, sigma_x'x' and sigma_z'z' the lever rule (23b) of
-    the two elements' average stresses, rows ``i`` and ``j`` of ``s`` (``mo.s``: those of the last
-    element pass). The break is recorded in ``brk[b]``. An unlinked pair (also the one that just broke)
-    carries the compressive part of its elastic history only, ``min(sigma, 0)`` (``bst`` keeps
-    the history: it touches again where the pair law says it is back in compression), and a
-    tangential stress capped by Coulomb friction, mu_s |sigma| to start slipping, mu_k |sigma|
-    while slipping; apart it carries nothing and its tangential history restarts. ``k_n``,
-    ``k_t``: the pair's normal and tangential stiffness (stress per metre). A touching pair's
-    normal motion (``dr`` this step) is damped viscously where the scene asks
-    (``dem.contact_damping`` = zeta: the stress ``zeta/dt * fstr[b, 1] * dr``, never tension),
-    its dissipation recorded in ``brk``. ``t_old``: the tangential stress it carried last step; a
-    slipping step dissipates ``S (t_old + tau) / 2`` times its slip ``(|tau_trial| - mu_k |sigma|) /
-    k_t`` (the trapezoid of the carried stress, as the bond work counts it)."""
-    stt = status[b]
+
+@njit(inline="always")
+def _holds(b, sig, tau, rb, i, j, fstr):
+    """Linked pair b (i, j) with pair stresses ``sig``, ``tau`` is below its bound: no component of
+    its pair tensor reaches ``fstr[b, 2]`` = fs / L, so it cannot break (:func:`_contact`)."""
+    return max(max(abs(sig), abs(tau)), max(rb[i], rb[j])) < fstr[b, 2]
+
+
+@njit(inline="always")
+def _coulomb(t_tr, sig, mus, muk, slipping, kt, t_old, st):
+    """Coulomb friction on a touching pair (normal stress ``sig`` < 0, tangential spring ``kt``,
+    face area ``st``) given its trial tangential stress ``t_tr``: capped at mu_s |sig| to start
+    slipping, mu_k |sig| while ``slipping``. Returns (the tangential stress carried, the slip of
+    this step ``(|t_tr| - mu_k |sig|) / kt`` (0 when it sticks), its dissipation: the carried
+    stress (trapezoid with last step's ``t_old``, as the work counts it) over the slip, slips?)."""
+    cap = (muk if slipping else mus) * (-sig)
+    if abs(t_tr) > cap:
+        capk = muk * (-sig)
+        tc = capk if t_tr > 0.0 else -capk
+        dsl = (abs(t_tr) - capk) / kt
+        return tc, dsl, st * 0.5 * (t_old + tc) * (dsl if tc > 0.0 else -dsl), True
+    return t_tr, 0.0, 0.0, False
+
+
+def _breaks_py(b, s, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, fid, fstr, ftab, brk, tnow):
+    """Whether linked pair b breaks now, on the criterion of its pair stress tensor (23) (see
+    :func:`_contact`); a break is recorded in ``brk[b]`` (``BR_E``: the elastic energy the pair
+    held, from which the caller subtracts what it still carries). Compiled twice: ``_breaks``, a
+    call, for the bond loops (inlined there, its code, even where never run, cost the pairs far
+    from their strength a third of the fracture step, measured), and ``_breaks_inline`` for
+    :func:`_break_pass`, which tests pairs near their strength (as a call per pair, with its arrays
+    passed, testing every pair was 5x slower, measured)."""
     f = fid[b]
-    broke = False
-    if stt == LINKED:
-        if ftab[f, 0] < 0.0:  # (this pair never breaks)
-            return s_new, t_new
-        # the pair stress tensor (23) in the pair's frame: t.s.t and szz by the lever rule (23b)
-        w = 1.0 / (qi + qj)
-        exx = ex * ex
-        eyy = ey * ey
-        exy = ex * ey
-        tti = s[i, S_XX] * eyy + s[i, S_YY] * exx - 2.0 * s[i, S_XY] * exy
-        ttj = s[j, S_XX] * eyy + s[j, S_YY] * exx - 2.0 * s[j, S_XY] * exy
-        stt_ = (tti * qj + ttj * qi) * w
-        szz = (s[i, S_ZZ] * qj + s[j, S_ZZ] * qi) * w
-        val = _criterion(ftab, f, stt_, s_new, szz, t_new)
-        fs = fstr[b, 0]
-        if val < fs:  # (no division on the path of the pairs that hold)
-            return s_new, t_new
-        val /= fs
-        broke = True
-        brk[b, BR_T] = tnow
-        brk[b, BR_NX] = ex  # (the contact face's normal from now on)
-        brk[b, BR_NY] = ey
-        brk[b, BR_VAL] = val
-        brk[b, BR_MODE] = 2.0 if s_new < 0.0 else (0.0 if s_new >= abs(t_new) else 1.0)
-        e0 = st * (s_new * s_new / k_n + t_new * t_new / k_t) * 0.5
+    if ftab[f, 0] < 0.0:  # (this pair never breaks)
+        return False
+    # the pair stress tensor (23) in the pair's frame: t.s.t and szz by the lever rule (23b)
+    w = 1.0 / (qi + qj)
+    exx = ex * ex
+    eyy = ey * ey
+    exy = ex * ey
+    tti = s[i, S_XX] * eyy + s[i, S_YY] * exx - 2.0 * s[i, S_XY] * exy
+    ttj = s[j, S_XX] * eyy + s[j, S_YY] * exx - 2.0 * s[j, S_XY] * exy
+    stt_ = (tti * qj + ttj * qi) * w
+    szz = (s[i, S_ZZ] * qj + s[j, S_ZZ] * qi) * w
+    val = _criterion(ftab, f, stt_, s_new, szz, t_new)
+    fs = fstr[b, 0]
+    if val < fs:  # (no division on the path of the pairs that hold)
+        return False
+    brk[b, BR_T] = tnow
+    brk[b, BR_NX] = ex  # (the contact face's normal from now on)
+    brk[b, BR_NY] = ey
+    brk[b, BR_VAL] = val / fs
+    brk[b, BR_MODE] = 2.0 if s_new < 0.0 else (0.0 if s_new >= abs(t_new) else 1.0)
+    brk[b, BR_E] = st * (s_new * s_new / k_n + t_new * t_new / k_t) * 0.5
+    return True
+
+
+_breaks = njit(_breaks_py)
+_breaks_inline = njit(inline="always")(_breaks_py)
+
+
+@njit(inline="always")
+def _touch(b, stt, broke, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, dr, t_old):
+    """The contact law of unlinked pair b (state ``stt``; ``broke``: it broke this step) on the
+    pair law's (``s_new``, ``t_new``): returns the (sigma, tau) it carries (:func:`_contact`)."""
+    f = fid[b]
     sc = min(s_new, 0.0)
     tc = 0.0
-    if sc < 0.0 and ftab[f, 7] > 0.0:  # contact damping of the normal motion
+    if sc < 0.0 and ftab[f, 7] > 0.0 and not broke:  # contact damping of the normal motion
         sd = ftab[f, 7] * fstr[b, 1] * dr
         sc = min(sc + sd, 0.0)
         brk[b, BR_DAMP] += st * (sc - min(s_new, 0.0)) * dr
     if sc == 0.0:
         status[b] = SEPARATED
     else:
-        mus = ftab[f, 5]
-        muk = ftab[f, 6]
-        cap = (muk if stt == SLIP else mus) * (-sc)
-        if abs(t_new) > cap:
-            capk = muk * (-sc)
-            tc = capk if t_new > 0.0 else -capk
-            dsl = (abs(t_new) - capk) / k_t  # (the slip of this step)
+        tc, dsl, dfr, slips = _coulomb(t_new, sc, ftab[f, 5], ftab[f, 6], stt == SLIP, k_t, t_old, st)
+        if slips:
             brk[b, BR_SLIP] += dsl
-            if not broke:  # the carried stress (trapezoid, as the work) over the slip
-                brk[b, BR_FRIC] += st * 0.5 * (t_old + tc) * (dsl if tc > 0.0 else -dsl)
+            if not broke:  # (a break's step: the released energy counts it)
+                brk[b, BR_FRIC] += dfr
             status[b] = SLIP
         else:
-            tc = t_new
             status[b] = STICK
-    if broke:
-        brk[b, BR_E] = e0 - st * (sc * sc / k_n + tc * tc / k_t) * 0.5
+    if broke:  # (_breaks wrote the elastic energy before the break)
+        brk[b, BR_E] = brk[b, BR_E] - st * (sc * sc / k_n + tc * tc / k_t) * 0.5
     return sc, tc
 
 
 @njit(inline="always")
-def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm, bst, bf, frac, i, s, status, fid,
-          fstr, ftab, brk, tnow):
+def _contact(b, stt, sr, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, tnow, dr,
+             t_old, defer):
+    """Fracture and the contact law of bond b (:mod:`dem.fracture`) after its pair law gave
+    (``s_new``, ``t_new``): returns the (sigma, tau) the pair carries this step.
+
+    A linked pair breaks when its criterion on the pair stress tensor (23) reaches its strength
+    (``fstr[b, 0]``, the Weibull factor; :func:`_breaks`): in the pair's frame (x' = t, y' = n) sigma_y'y' and
+    sigma_x'y' are the pair's own sigma and tau, sigma_x'x' and sigma_z'z' the lever rule (23b) of
+    the two elements' average stresses, rows ``i`` and ``j`` of ``s`` (``mo.s``: those of the last
+    element pass). The break is recorded in ``brk[b]``. An unlinked pair (also the one that just broke)
+    carries the compressive part of its elastic history only, ``min(sigma, 0)`` (``bst`` keeps
+    the history: it touches again where the pair law says it is back in compression), and a
+    tangential stress capped by Coulomb friction, mu_s |sigma| to start slipping, mu_k |sigma|
+    while slipping; apart it carries nothing and its tangential history restarts. ``stt``: the
+    pair's state (``status[b]``, read once by the caller). ``k_n``,
+    ``k_t``: the pair's normal and tangential stiffness (stress per metre). A touching pair's
+    normal motion (``dr`` this step) is damped viscously where the scene asks
+    (``dem.contact_damping`` = zeta: the stress ``zeta/dt * fstr[b, 1] * dr``, never tension;
+    from the step after its break), its dissipation recorded in ``brk``. ``t_old``: the
+    tangential stress it carried last step; a slipping step dissipates ``S (t_old + tau) / 2``
+    times its slip ``(|tau_trial| - mu_k |sigma|) / k_t`` (the trapezoid of the carried
+    stress, as the bond work counts it).
+
+    ``sr`` = (``s``, ``rb``): the element stresses and their bounds :func:`_rbound`.
+
+    A linked pair first tries a bound (:func:`dem.fracture.bound_factor`): every component of its
+    pair tensor is at most ``m = max(|sigma|, |tau|, R_i, R_j)`` in magnitude (``R_e``, ``rb[e]``,
+    bounds t.s.t and the lever rule's szz), and the criterion is at most ``L m``; ``fstr[b, 2]`` =
+    fs / L (inf where the pair never breaks). Below it the pair holds without building its tensor
+    or reading the criterion's row. With ``defer`` (a literal) a linked pair above the bound is
+    only counted: returns (sigma, tau, 1) as if it held, and :func:`_break_pass` tests it after
+    the bond loop (the code of the test in the loop, even not taken, cost the pairs far from their
+    strength a third of the step). Returns (sigma, tau, deferred: 0 or 1)."""
+    s, rb = sr
+    broke = False
+    if stt == LINKED:
+        if _holds(b, s_new, t_new, rb, i, j, fstr):
+            return s_new, t_new, 0  # (the pair cannot reach its strength this step)
+        if defer:
+            return s_new, t_new, 1
+        if not _breaks(b, s, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, fid, fstr, ftab, brk, tnow):
+            return s_new, t_new, 0
+        broke = True
+    sc, tc = _touch(b, stt, broke, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, dr, t_old)
+    return sc, tc, 0
+
+
+@njit(inline="always")
+def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm, bst, bf, frac, i, sr, status, fid,
+          fstr, ftab, brk, tnow, defer):
     """The pair law of bond b = (i, j), given the i end ``ie`` = (x, y, dux, duy, dtheta, dm)
-    read once; returns (work increment, |f|_1, normal, force
-    on i). ``b`` and ``j`` are unsigned (np.uint64): numba then indexes without the code that
+    read once; returns (work increment, |f|_1, normal, force on i, deferred: 1 where ``defer``
+    left the pair's fracture test to :func:`_break_pass`).
+    ``b`` and ``j`` are unsigned (np.uint64): numba then indexes without the code that
     wraps negative indices around (~10 % of this loop). With ``frac`` the pair may break and,
-    unlinked, carries what :func:`_contact` allows (``s``: the element stresses, ``status``,
+    unlinked, carries what :func:`_contact` allows (``sr``: the element stresses and their
+    bounds, ``status``,
     ``fid``, ``fstr``, ``ftab``, ``brk``: :mod:`dem.fracture`; ``tnow``: the time of this step)."""
     xi, yi, uxi, uyi, ti, dmi = ie
     dx = kin[j, K_X] - xi
@@ -372,7 +440,9 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
     ex = dx * rinv
     ey = dy * rinv
     dr = r - bst[b, BS_R]
-    if frac and status[b] != LINKED:
+    stt = status[b] if frac else LINKED
+    unlinked = stt != LINKED
+    if frac and unlinked:
         # an unlinked pair touches across its contact face, whose normal turns with the pair's
         # mean rotation, not with the line of centres (sliding along a flat face opens no gap):
         # the normal and the gap increment from the face normal
@@ -398,18 +468,18 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
         bst[b, BS_TAU] = t_new
     st = bcon[b, BC_ST]
     work = 0.0
+    nd = 0
     if frac:
         # the work of what the pair carried over the step (an unlinked pair: its compressive part
         # and the tangential stress it carries, capped; the slip's share is brk's friction
         # dissipation, a break's the released energy); the elastic history s_new stays in bst
-        unlinked = status[b] != LINKED
         if track_work:
             if unlinked:  # (its tangential part below, from the stress it carries)
                 work = st * 0.5 * (min(s_old, 0.0) + min(s_new, 0.0)) * dr
             else:
                 work = st * (0.5 * (s_old + s_new) * dr + 0.5 * (t_old + t_new) * ds)
-        s_new, t_new = _contact(b, s, i, j, bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, s_new, t_new, a,
-                                shear_scale * a, st, status, fid, fstr, ftab, brk, tnow, dr, t_old)
+        s_new, t_new, nd = _contact(b, stt, sr, i, j, bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, s_new, t_new, a,
+                                    shear_scale * a, st, status, fid, fstr, ftab, brk, tnow, dr, t_old, defer)
         if track_work and unlinked:
             work += st * 0.5 * (t_old + t_new) * ds
         bst[b, BS_TAU] = t_new
@@ -421,7 +491,43 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
     bf[b, BF_NY] = ey
     bf[b, BF_FX] = bfx
     bf[b, BF_FY] = bfy
-    return work, abs(bfx) + abs(bfy), ex, ey, bfx, bfy
+    return work, abs(bfx) + abs(bfy), ex, ey, bfx, bfy, nd
+
+
+@njit
+def _break_pass(bptr, bj, bcon, bst, bf, shear_scale, s, rb, status, fid, fstr, ftab, brk, tnow):
+    """The fracture test that :func:`_pair` deferred (``defer``): after the bond loop, every
+    linked pair above its bound (:func:`_contact`) is tested on the stresses it got this step
+    (``bst``, the normal in ``bf``); one that breaks carries the contact law from now on (its
+    force in ``bf`` and its tau in ``bst`` replaced). Pairs are independent, so the result is
+    the loop's own. Returns the change of the sum of |f|_1."""
+    dfs = 0.0
+    for e in range(bptr.shape[0] - 1):
+        i = np.uint64(e)
+        for bs_ in range(bptr[e], bptr[e + 1]):
+            b = np.uint64(bs_)
+            if status[b] != LINKED:
+                continue
+            j = np.uint64(bj[b])
+            a = bcon[b, BC_A]
+            st = bcon[b, BC_ST]
+            ex = bf[b, BF_NX]
+            ey = bf[b, BF_NY]
+            sg = bst[b, BS_SIG]
+            tu = bst[b, BS_TAU]
+            if _holds(b, sg, tu, rb, i, j, fstr):
+                continue  # (below its bound: not deferred)
+            kt = shear_scale * a
+            if _breaks_inline(b, s, i, j, bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, sg, tu, a, kt, st, fid, fstr, ftab,
+                              brk, tnow):
+                sc, tc = _touch(b, LINKED, True, sg, tu, a, kt, st, status, fid, fstr, ftab, brk, 0.0, tu)
+                bst[b, BS_TAU] = tc
+                fx = st * (sc * ex - tc * ey)
+                fy = st * (sc * ey + tc * ex)
+                dfs += abs(fx) + abs(fy) - abs(bf[b, BF_FX]) - abs(bf[b, BF_FY])
+                bf[b, BF_FX] = fx
+                bf[b, BF_FY] = fy
+    return dfs
 
 
 @njit(inline="always")
@@ -431,15 +537,17 @@ def _i_end(kin, dm, i):
 
 
 @njit(parallel=True)
-def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work, s, frac, tnow):
+def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work, s, rb, frac, tnow):
     """Incremental pair law per bond; returns (internal work increment, sum of |f|_1).
 
     ``topo.bcon[b]`` = [1/(a_i + a_j), q_i cG_i, q_j cG_j, q_i, q_j, S_t] (columns ``BC_*``);
     ``bs.bst[b]`` = [r_prev, sigma, tau] (updated); ``bs.bf[b]`` = [nx, ny, fx, fy] (written:
     normal from i to j, force on i). With ``frac`` (:mod:`dem.fracture`) linked pairs break on
-    their pair stress tensor, built with the element stresses ``s`` of the last element pass,
+    their pair stress tensor, built with the element stresses ``s`` of the last element pass
+    (``rb``: their bounds :func:`_rbound`),
     and unlinked pairs carry no tension (``bs.status``, ``bs.brk``; ``tnow`` the time
-    recorded for a break)."""
+    recorded for a break; the fracture tests of pairs above their bound deferred to
+    :func:`_break_pass`)."""
     bst = bs.bst
     bf = bs.bf
     status = bs.status
@@ -451,16 +559,22 @@ def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work, s, frac, 
     fid = topo.fid
     fstr = topo.fstr
     ftab = topo.ftab
+    bptr = topo.bond_ptr
     work = 0.0
     fsum = 0.0
+    nd = 0
     for bs_ in prange(bi.shape[0]):
         b = np.uint64(bs_)  # (unsigned indices: no negative-index wraparound code, see _pair)
         i = np.uint64(bi[b])
         ie = _i_end(kin, dm, i)
-        w, fs, _, _, _, _ = _pair(b, np.uint64(bj[b]), ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work,
-                                  dm, bst, bf, frac, i, s, status, fid, fstr, ftab, brk, tnow)
+        w, fs, _, _, _, _, d_ = _pair(b, np.uint64(bj[b]), ie, kin, sh, bcon, H, dH, shear_scale, periodic,
+                                      track_work, dm, bst, bf, frac, i, (s, rb), status, fid, fstr, ftab, brk, tnow,
+                                      True)
         work += w
         fsum += fs
+        nd += d_
+    if frac and nd > 0:  # (the deferred fracture tests, one thread: few pairs are near their strength)
+        fsum += _break_pass(bptr, bj, bcon, bst, bf, shear_scale, s, rb, status, fid, fstr, ftab, brk, tnow)
     return work, fsum
 
 
@@ -522,16 +636,12 @@ def contacts(kin, ct, shear_scale, track_work):
             kt = shear_scale * a
             t_old = cst[c, CS_TAU]
             t_tr = t_old + kt * ds
-            cap = (ctab[f, 1] if code == CT_SLIP else ctab[f, 0]) * (-sig)
-            if abs(t_tr) > cap:
-                capk = ctab[f, 1] * (-sig)
-                tc = capk if t_tr > 0.0 else -capk
-                dsl = (abs(t_tr) - capk) / kt
+            tc, dsl, dfr, slips = _coulomb(t_tr, sig, ctab[f, 0], ctab[f, 1], code == CT_SLIP, kt, t_old, St)
+            if slips:
                 acc[CA_SLIP] += dsl
-                acc[CA_FRIC] += St * 0.5 * (t_old + tc) * (dsl if tc > 0.0 else -dsl)
+                acc[CA_FRIC] += dfr
                 code = CT_SLIP
             else:
-                tc = t_tr
                 code = CT_STICK
             if track_work:  # (the trapezoid of the elastic normal stress, last step's from the gap then)
                 work += St * (0.5 * (min(sel - a * dr, 0.0) + sel) * dr + 0.5 * (t_old + tc) * ds)
@@ -673,7 +783,8 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
     # applied force and gravity on a free component, of the support on a prescribed one (minus the
     # bonds' and contacts' force on it: its own inertia is left out, prescribe() has already set the
     # step's velocity), and the dissipation of the damping force of a free component (local: what it
-    # took off the force; viscous: m c v)
+    # took off the force; viscous: m c v); a rotation slaved to the neighbourhood (dem.surface) is
+    # a constraint: the work of the moment it needs beyond the pairs' counts as external
     mx = dt * vx
     my = dt * vy
     mw = dt * wi
@@ -691,7 +802,9 @@ def _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm,
         wdm -= ((Fy - Fy0) - damp_visc * vy0 / im) * my
     else:
         wex -= (Fy0 - py) * my
-    if fixm & 4 == 0:
+    if cslot[i] >= 0:  # a slaved rotation: the moment that makes it (J dw / dt) less the pairs' is the
+        wex += ((wi - w0) / (dt * ij) - M0) * mw  # constraint's, its work external; no damping acted on it
+    elif fixm & 4 == 0:
         wdm -= ((M - M0) - damp_visc * w0 / ij) * mw
     else:
         wex -= M0 * mw
@@ -724,7 +837,7 @@ def _scatter_next(i, kin, adj_ptr, adj_mid, adj_b, adj_nb, adj_f, adj_o, bf, dHn
 
 
 @njit(parallel=True)
-def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
+def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc, rb):
     """Gather forces, moments and the average stress; integrate (leapfrog).
 
     ``bs.bf[b]`` = [nx, ny, fx, fy] of bond b (from its i to its j; force on i), used with the
@@ -744,7 +857,8 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
     element is the bond's j, ``adj_ptr[i] .. adj_mid[i]-1``) adds its share to both ends (serial
     code may scatter, and the data are in cache; ``dHn``: the next step's cell increment).
     Otherwise a parallel loop over the elements (``stable``, ``dHn``, ``nxt`` unused). ``fc``: the
-    per-element sums of the contact pass (:func:`contacts`; no rows: no broad phase)."""
+    per-element sums of the contact pass (:func:`contacts`; no rows: no broad phase). ``rb``: with
+    ``ctl.frac``, each element's stress bound :func:`_rbound` (written; the next bond pass reads it)."""
     adj_ptr = topo.adj_ptr
     adj_mid = topo.adj_mid
     adj_b = topo.adj_b
@@ -797,6 +911,8 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
                 sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag, gx, gy)
                 r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J,
                              fixmask, A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc, status)
+                if frac:
+                    rb[i] = _rbound(s, i)
                 nbad, unbal, ekin = nbad + r[0], unbal + r[1], ekin + r[2]
                 vsxx, vsyy, vsxy, vszz = vsxx + r[3], vsyy + r[4], vsxy + r[5], vszz + r[6]
                 if diag:  # (the energy terms: zero on other steps, and not summed)
@@ -830,6 +946,8 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc):
         sc = (load, dt, damp_local, damp_visc, max_step, lagged, affine, corr, diag, gx, gy)
         r = _element(i, adj_ptr, adj_b, adj_f, adj_nb, bcon, bf, Vinv, nuzz, m_prev, dm, fext, inv_m, inv_J, fixmask,
                      A, kin, vel, s, f, szz_pl, Mi, mt, bst, cslot, tinv, qn, sc, fc, status)
+        if frac:
+            rb[i] = _rbound(s, i)
         bad += r[0]
         unbal += r[1]
         ekin += r[2]
@@ -1033,20 +1151,22 @@ def _trial_of(e, ax, ay, axy, acc, tp):
 
 @njit(inline="always")
 def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work, plastic, acc, tp, fr,
-               frac, tnow):
+               frac, tnow, defer):
     """The one-thread bond loop, element by element over the bonds it is the i of (``bptr``;
     bonds sorted by i), the i end read once: (internal work, sum of |f|_1, number of yielding
     elements). ``fr``: the fracture arrays :func:`_pair` takes (``frac``: fracture on, ``tnow`` the
-    time a break records; a plain tuple built outside the parallel region, as ``tp``).
+    time a break records; a plain tuple built outside the parallel region, as ``tp``; ``defer``:
+    the fracture tests of pairs near their strength after the loop, :func:`_break_pass`).
 
     In plastic scenes it also sums each bond's share (q / V) n (x) f of the trial average stress
     (5) into its elements (the i end in registers, the j end into ``acc``) and runs element e's
     return map right after its bonds: all bonds of e have i <= e, so e is complete then. No
     second gather of the bond forces, no separate trial loop."""
-    s_, status, fid, fstr, ftab, brk = fr
+    s_, rb, status, fid, fstr, ftab, brk = fr
     work = 0.0
     fsum = 0.0
     ny = 0
+    nd = 0
     for e in range(kin.shape[0]):
         ie = _i_end(kin, dm, e)
         fe = 0.0
@@ -1056,8 +1176,10 @@ def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, b
         for bs_ in range(bptr[e], bptr[e + 1]):
             b = np.uint64(bs_)
             j = np.uint64(bj[b])
-            w, fs, ex, ey, fx, fy = _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm, bst,
-                                          bf, frac, np.uint64(e), s_, status, fid, fstr, ftab, brk, tnow)
+            w, fs, ex, ey, fx, fy, d_ = _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
+                                              bst, bf, frac, np.uint64(e), (s_, rb), status, fid, fstr, ftab, brk, tnow,
+                                              defer)
+            nd += d_
             work += w
             fe += fs
             if plastic:
@@ -1075,11 +1197,13 @@ def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, b
         fsum += fe
         if plastic:
             ny += _trial_of(e, ax, ay, axy, acc, tp)
+    if defer and nd > 0:
+        fsum += _break_pass(bptr, bj, bcon, bst, bf, shear_scale, s_, rb, status, fid, fstr, ftab, brk, tnow)
     return work, fsum, ny
 
 
 @njit(parallel=True)
-def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
+def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg, rb):
     """The one-thread driver's bond pass of a step (one parallel region of one iteration).
     ``flags`` = (gather, full, fracture): with ``gather``, first the volumetric gather into ``dm``; then
     the fused bond loop (:func:`_bond_loop`, with the trial where ``full``), compiled with the
@@ -1115,7 +1239,7 @@ def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
     tp = (el.Vinv, el.nuzz, mo.s, mat.mat_id, mat.hcode, mat.hpar, mat.G3, mat.Ey, sw.pstress, pl.ep, pl.Mi, pl.mt,
           pl.sint_tr, pl.szz_pl, marg, el.cslot, el.tinv, el.qn, cell[3], cell[4], cell[5], adj_ptr, adj_b, adj_f,
           adj_nb, bcon, bf, bs.bst)
-    fr = (mo.s, status, topo.fid, topo.fstr, topo.ftab, bs.brk)
+    fr = (mo.s, rb, status, topo.fid, topo.fstr, topo.ftab, bs.brk)
     res = np.zeros(3)
     for _c in prange(1):
         if gather_dm:
@@ -1127,16 +1251,16 @@ def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg):
                             status)
         if periodic or track_work or (frac and full):
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, bf, track_work,
-                                     full, acc, tp, fr, frac, tnow)
-        elif frac:  # (the common fracture scene: its own constants, as the elastic one below)
+                                     full, acc, tp, fr, frac, tnow, frac and not full)
+        elif frac:  # (the common fracture scene: its own constants, as the elastic one below; tests deferred)
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False, False,
-                                     acc, tp, fr, True, tnow)
+                                     acc, tp, fr, True, tnow, True)
         elif full:
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False, True, acc,
-                                     tp, fr, False, tnow)
+                                     tp, fr, False, tnow, False)
         else:
             w, fsum, ny = _bond_loop(bptr, kin, bj, sh, H, dH, False, bcon, dm, shear_scale, bst, bf, False, False,
-                                     acc, tp, fr, False, tnow)
+                                     acc, tp, fr, False, tnow, False)
         res[0] = w
         res[1] = fsum
         res[2] = ny
@@ -1187,6 +1311,10 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct):
     # (``dm`` and ``nxt`` swap roles each step)
     acc = np.zeros((n if serial and sw.plastic else 0, 3))
     nxt = np.zeros(n if serial else 0)
+    # fracture: each element's stress bound (_rbound) of the last element pass, for the bond pass
+    rb = np.zeros(n if sw.fracture else 0)
+    for i in range(rb.shape[0]):
+        rb[i] = _rbound(mo.s, i)
     dm = mo.dm
     swapped = False
     status, nbad, done, ntrial = OK, 0, par.nsteps, 0
@@ -1204,11 +1332,11 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct):
         if serial:
             flags = (stable and step == 0 and not sw.dm_ready, full, sw.fracture)
             wk, fsum, ny = bonds_serial(flags, sw, (H, dH, par.shear_scale, f_now, loads.fext, loads.fixmask, t), topo,
-                                        el, mat, mo, dm, bs, pl, acc, marg)
+                                        el, mat, mo, dm, bs, pl, acc, marg, rb)
         else:
             if stable:
                 volumetric(mo.kin, topo, el, dH, sw.periodic, bs.bf, dm, sw.fracture, bs.status)
-            wk, fsum = bonds(mo.kin, topo, H, dH, sw.periodic, dm, par.shear_scale, bs, sw.track_work, mo.s,
+            wk, fsum = bonds(mo.kin, topo, H, dH, sw.periodic, dm, par.shear_scale, bs, sw.track_work, mo.s, rb,
                              sw.fracture, t)  # (a break's time: that of the positions the pass sees)
             ny = 0
             if full:
@@ -1228,12 +1356,12 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct):
         ctl = Step(f_now, dt, par.damp_local, par.damp_visc, par.max_step, lag, sw.periodic, sw.plastic and ny > 0,
                    diag, skip_ok or broad, A, par.gx, par.gy, sw.fracture)
         if serial:
-            r = elements(topo, el, loads, mo, bs, pl, ctl, True, stable, dHn, nxt, ct.fc)
+            r = elements(topo, el, loads, mo, bs, pl, ctl, True, stable, dHn, nxt, ct.fc, rb)
             if stable:  # the next step's term is in nxt: the two arrays swap roles
                 dm, nxt = nxt, dm
                 swapped = not swapped
         else:
-            r = elements(topo, el, loads, mo, bs, pl, ctl, False, False, dHn, nxt, ct.fc)
+            r = elements(topo, el, loads, mo, bs, pl, ctl, False, False, dHn, nxt, ct.fc, rb)
         umax = r[7]  # the increments the next step's bonds will see
         tmax = r[8]
         t += dt

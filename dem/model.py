@@ -115,8 +115,9 @@ class Model:
     L0: np.ndarray            # (2, 2) periodic cell matrix (identity if not periodic)
     materials: tuple
     fid: np.ndarray = None    # (B,) int32 fracture and friction row of ``ftab`` (fracture only, else empty)
-    fstr: np.ndarray = None   # (B, 2) float32 strength factor (Weibull scatter; 1 without) and the pair's
-                              # critical-damping factor 2 sqrt(k_n m* / S_t) (kg/(s m^2)) of its contact
+    fstr: np.ndarray = None   # (B, 3) float32 strength factor fs (Weibull scatter; 1 without), the pair's
+                              # critical-damping factor 2 sqrt(k_n m* / S_t) (kg/(s m^2)) of its contact and
+                              # the skip bound fs / L (dem.fracture.bound_factor; inf: never breaks)
     ftab: np.ndarray = None   # (F, 8) [criterion code (-1: never breaks), 4 kernel coefficients, mu_s, mu_k,
                               # contact damping / dt (set by the Simulation before each call)]
     status0: np.ndarray = None  # (B,) int8 initial pair state (LINKED, or SEPARATED on unlinked interfaces)
@@ -127,7 +128,7 @@ class Model:
     def __post_init__(self):
         p = self.packing
         if self.fid is None:  # (no fracture: empty tables)
-            self.fid, self.fstr = np.zeros(0, np.int32), np.zeros((0, 2), np.float32)
+            self.fid, self.fstr = np.zeros(0, np.int32), np.zeros((0, 3), np.float32)
             self.ftab, self.status0 = np.zeros((0, 8)), np.zeros(0, np.int8)
         self.topo = Topology(p.bi, p.bj, self.sh, self.bcon, self.adj_ptr, self.adj_b, self.adj_nb, self.adj_f,
                              self.adj_o, self.bond_ptr, self.adj_mid, self.adj_t, self.fid, self.fstr, self.ftab)

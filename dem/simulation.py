@@ -388,7 +388,8 @@ class Simulation:
     def energy_balance(self, kinetic0=0.0) -> dict:
         """The energy account so far (J), from the running totals of energy-tracking calls
         (``advance(..., track_work=True)``; ``kinetic0``: the kinetic energy given at the start):
-        ``external`` (applied forces, gravity and supports), ``kinetic`` (now), ``internal`` (the
+        ``external`` (applied forces, gravity, supports, and the moments that slave the rotations of
+        :mod:`dem.surface`'s open cells), ``kinetic`` (now), ``internal`` (the
         work of bonds and contacts: their elastic energy plus what friction, breaking and plastic
         flow took), ``damping`` (local and viscous), ``contact_damping`` (of touching pairs' normal
         motion: not in the internal work), the parts of the internal work that
