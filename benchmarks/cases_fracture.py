@@ -348,32 +348,250 @@ def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, **kw):
                 free_slide=0.5 * g * math.sin(th) * t_end ** 2, settle_ratio=settle_ratio, apart=apart)
 
 
+#: the cyclic tangential loop of ``friction-block`` (:func:`friction_cycle_run`): mu_s = mu_k = mu;
+#: a W x (H_base + H_block) square lattice of spacing d (base 3 rows, block 4); the block's own
+#: weight under g is the normal force; u0 = ``ratio`` x the stick displacement estimated by
+#: :func:`cycle_stiffness_estimate`; the drive's speed V = ``delta`` mu N / Z (Z: the block's
+#: shear-wave impedance, see :func:`friction_cycle_run`)
+CYCLE = dict(mu=0.4, W=0.08, H_base=0.012, H_block=0.012, d=0.004, g=9.81, ratio=8.0, delta=0.01)
+
+
+def cycle_block_scene(u0, mu=CYCLE["mu"], g=CYCLE["g"], W=CYCLE["W"], H_base=CYCLE["H_base"],
+                      H_block=CYCLE["H_block"], d=CYCLE["d"], quarter=1e-3, cycles=1, hold=2e-4, surface="closed",
+                      damping=0.7):
+    """A block (``block``, y >= H_base) on a base (``base``, fixed at its bottom) across an unlinked
+    Coulomb interface (mu_s = mu_k = ``mu``), pressed by its own weight under gravity (0, -g), its
+    top driven tangentially by ux = u0 f(t) (uy free): f holds 0 for ``hold`` s (the block settles
+    on the base), ramps to 1 over ``quarter`` s, then cycles 1 -> -1 -> 1 ``cycles`` times (each leg
+    2 ``quarter``). Square lattice of spacing ``d``, the interface between two rows; local damping
+    ``damping``; ``surface``: dem.surface ("closed": the elements next to the interface get slaved
+    rotations, see :func:`friction_cycle_run`)."""
+    from scene.scene import scene_from_dict
+
+    mat = dict(rho=RHO, E=E, nu=NU)
+    prog = [["hold", hold], ["ramp", quarter, 1.0]]
+    for _ in range(cycles):
+        prog += [["ramp", 2 * quarter, -1.0], ["ramp", 2 * quarter, 1.0]]
+    return scene_from_dict({
+        "scene": {"name": "friction-cycle"},
+        "physics": {"plane": "strain", "fracture": True, "gravity": [0.0, -g]},
+        "materials": [dict(name="base", **mat), dict(name="block", **mat)],
+        "interfaces": [{"materials": ["base", "block"], "state": "unlinked",
+                        "friction": {"law": "coulomb", "mu_static": mu, "mu_kinetic": mu}}],
+        "geometry": {"kind": "rectangle", "x0": 0.0, "y0": 0.0, "x1": W, "y1": H_base + H_block, "material": "base"},
+        "regions": [{"name": "block", "material": "block", "kind": "rectangle", "x0": 0.0, "y0": H_base,
+                     "x1": W, "y1": H_base + H_block}],
+        "bc": [{"part": "bottom", "kind": "fixed"}, {"part": "top", "kind": "displacement", "ux": u0}],
+        "loading": {"programme": prog},
+        "dem": {"packing": "square", "spacing": d, "damping": "local", "damping_coefficient": damping,
+                "settle": False, "surface": surface},
+    })
+
+
+def cycle_stiffness_estimate(sim):
+    """The block's weight N (the DEM's masses times g) and a series estimate of the stick
+    stiffness seen at the driven top (N/m, used only to size u0): the interface pairs' tangential
+    springs (sum of S k a, the pair law's) in series with the simple shear of base and block,
+    (H_base + H_block) / (G W t)."""
+    from dem.model import BC_A, BC_ST
+    from dem.state import LINKED
+
+    sc, m = sim.scene, sim.model
+    blk = m.mat_id == sc.material_index("block")
+    N = float((1.0 / m.inv_m[blk]).sum()) * float(-sim.gravity[1])
+    unl = sim.state.status != LINKED
+    k_c = float(np.sum(m.bcon[unl, BC_ST].astype(float) * m.shear_scale * m.bcon[unl, BC_A].astype(float)))
+    x0, y0, x1, y1 = sc.geometry.bbox
+    mat = sc.materials[0]
+    return N, 1.0 / (1.0 / k_c + (y1 - y0) / (mat.G * (x1 - x0) * sc.physics.thickness))
+
+
+def friction_cycle_run(cycles=1, mu=CYCLE["mu"], ratio=CYCLE["ratio"], delta=CYCLE["delta"], chunk=20,
+                       surface="closed", **kw):
+    """The cyclic tangential loop (acceptance 5): :func:`cycle_block_scene` driven through
+    +-u0, u0 = ``ratio`` mu N / k (k: :func:`cycle_stiffness_estimate`), at the speed V = u0 /
+    quarter = ``delta`` mu N / Z, Z = rho c_s W t the block's shear-wave impedance: a reversal of
+    the drive launches a shear wave of force Z (2V), so ``delta`` bounds the dynamic part of the
+    measured force relative to the sliding force. Samples every ``chunk`` steps the driven
+    displacement u, the top's tangential reaction F (the force the drive applies), the number of
+    interface pairs that slip, the sum of their normal forces, and the running friction
+    dissipation, slip, recorded local damping and the energy account's residual
+    (``advance(track_work=True)``). Returns the samples as arrays with the scalars (N, u0, the
+    estimate k_est, the quarter duration, the reversal times) and ``sim``.
+
+    ``surface`` = "closed" (:mod:`dem.surface`): the elements next to the interface (bonded to the
+    other material) get slaved rotations. With the paper's "bonded" surface the square lattice's
+    rotations have a zero-energy mode (neighbours counter-rotating like gears: a bond's relative
+    shear -q (theta_i + theta_j) vanishes) and, the two bodies' patterns free to shift against
+    each other, every other interface pair rolls instead of slipping: measured, the pairs stick and
+    slip alternately (121212...), the rotations grow (5e-4 rad, +-7 rad/s) and the block slides at
+    0.94-0.97 mu N."""
+    from dem.fracture import energies, touching
+    from dem.simulation import Simulation
+    from dem.state import LINKED, SLIP
+
+    sc0 = cycle_block_scene(1.0, mu=mu, surface=surface, **kw)
+    N, k_est = cycle_stiffness_estimate(Simulation(sc0))
+    u0 = ratio * mu * N / k_est
+    x0, y0, x1, y1 = sc0.geometry.bbox
+    mat = sc0.materials[0]
+    c_s = math.sqrt(mat.G / mat.rho)
+    Z = mat.rho * c_s * (x1 - x0) * sc0.physics.thickness
+    quarter = Z * u0 / (delta * mu * N)
+    sc = cycle_block_scene(u0, mu=mu, surface=surface, quarter=quarter, cycles=cycles, **kw)
+    sim = Simulation(sc)
+    unl = sim.state.status != LINKED
+    rows = []
+    t_end = sc.loading.duration
+    while sim.state.t < t_end - 0.5 * sim.dt:
+        n = max(1, min(chunk, int(round((t_end - sim.state.t) / sim.dt))))
+        sim.advance(n, track_work=True)
+        e, b = energies(sim), sim.energy_balance()
+        rows.append((sim.state.t, sim.load_factor() * u0, sim.reaction("top")[0],
+                     float(np.sum(sim.state.status[unl] == SLIP)), -float(touching(sim)["normal"].sum()),
+                     e["friction"], e["slip"], b["damping"], b["residual"]))
+    a = np.array(rows)
+    return dict(t=a[:, 0], u=a[:, 1], F=a[:, 2], slipping=a[:, 3], normal=a[:, 4], friction=a[:, 5], slip=a[:, 6],
+                damping=a[:, 7], residual=a[:, 8], N=N, u0=u0, k_est=k_est, quarter=quarter, mu=mu,
+                n_pairs=int(unl.sum()), reversals=np.asarray(sc.loading.times[2:], float),
+                transit=kw.get("H_block", CYCLE["H_block"]) / c_s, sim=sim)
+
+
+def stick_slope(run, k):
+    """The stick stiffness (N/m) after the reversal at ``run["reversals"][k]``: the least-squares
+    slope dF/du through the samples from the first at which no interface pair slips (the reversal
+    reaches the interface as a shear wave, H_block / c_s later) until F has changed by mu N since
+    the reversal (half the 2 mu N it changes before sliding the other way: an ideal spring-slider's
+    branch is straight over all of it). Also returns the delay from the reversal to that first
+    sample over the block's shear-wave transit, and the largest number of pairs slipping at the
+    fitted samples (measured 1: the pair at the block's end that the drive's moment unloads slips
+    on, 2/3 of the steps of the branch)."""
+    t, u, F, sl = run["t"], run["u"], run["F"], run["slipping"]
+    i0 = int(np.argmin(np.abs(t - run["reversals"][k])))
+    i1 = i0 + 1
+    while i1 < len(F) and abs(F[i1] - F[i0]) <= run["mu"] * run["N"]:
+        i1 += 1
+    i_s = i0 + 1 + int(np.argmax(sl[i0 + 1:i1] == 0))
+    return (float(np.polyfit(u[i_s:i1], F[i_s:i1], 1)[0]), (t[i_s] - t[i0]) / run["transit"],
+            int(sl[i_s:i1].max()))
+
+
+def friction_cycle_metrics(run, mu=None):
+    """``friction-block``'s ``cycle.*`` metrics of the last full cycle of ``run`` (from the last
+    but one reversal, at +u0, back to +u0): the loop area A (the closed integral of F du,
+    trapezoids over the samples: the drive's work) against 4 mu N (u0 - mu N / k_t) with k_t the
+    mean of the stick slopes after the cycle's two reversals (:func:`stick_slope`; ``mu``: the
+    closed form's, default the run's: a wrong one shows that the check can fail); the friction
+    dissipation over the cycle (:func:`dem.fracture.energies`) against A and against mu N times
+    the cycle's slip (the interface pairs' mean accumulated slip); that slip against the
+    spring-slider's 4 (u0 - mu N / k_t); the recorded local-damping dissipation and the energy
+    account's residual relative to A; the sum of the pairs' normal forces against N (largest
+    deviation); the peak |F| / mu N; the areas of all full cycles (spread)."""
+    mu_run, N, u0 = run["mu"], run["N"], run["u0"]
+    mu = mu_run if mu is None else mu
+    t, u, F = run["t"], run["u"], run["F"]
+    rev = run["reversals"]
+    n_cyc = (len(rev) - 1) // 2
+
+    def at(x, tt):
+        return float(np.interp(tt, t, x))
+
+    areas = []
+    for c in range(n_cyc):
+        s = (t >= rev[2 * c] - 1e-12) & (t <= rev[2 * c + 2] + 1e-12)
+        areas.append(float(np.sum(0.5 * (F[s][1:] + F[s][:-1]) * np.diff(u[s]))))
+    ta, tb = rev[-3], rev[-1]
+    area = areas[-1]
+    (k1, d1, n1), (k2, d2, n2) = stick_slope(run, len(rev) - 3), stick_slope(run, len(rev) - 2)
+    k_t = 0.5 * (k1 + k2)
+    closed = 4.0 * mu * N * (u0 - mu * N / k_t)
+    fric = at(run["friction"], tb) - at(run["friction"], ta)
+    slip = (at(run["slip"], tb) - at(run["slip"], ta)) / run["n_pairs"]
+    s = (t >= ta - 1e-12) & (t <= tb + 1e-12)
+    return {"cycle.loop_area_err": area / closed - 1.0,
+            "cycle.dissipation_err": fric / (mu_run * N * slip) - 1.0,
+            "cycle.dissipation_vs_area": fric / area - 1.0,
+            "cycle.slip_vs_spring_slider": slip / (4.0 * (u0 - mu_run * N / k_t)) - 1.0,
+            "cycle.k_t": k_t, "cycle.k_t_branch_diff": abs(k1 / k2 - 1.0), "cycle.k_t_estimate": run["k_est"],
+            "cycle.fit_slipping": float(max(n1, n2)), "cycle.stick_delay_transits": max(d1, d2),
+            "cycle.u0_over_stick": u0 * k_t / (mu_run * N),
+            "cycle.loop_area": area, "cycle.closed_form": closed,
+            "cycle.damping_over_area": (at(run["damping"], tb) - at(run["damping"], ta)) / area,
+            "cycle.residual_over_area": (at(run["residual"], tb) - at(run["residual"], ta)) / area,
+            "cycle.normal_force_err": float(np.abs(run["normal"][s] / N - 1.0).max()),
+            "cycle.peak_force_over_muN": float(np.abs(F[s]).max() / (mu_run * N)),
+            "cycle.repeat_spread": float((max(areas) - min(areas)) / area), "cycle.cycles": float(n_cyc),
+            "cycle.steps": float(run["sim"].state.step)}
+
+
 def _friction_block(size):
+    import time
+
+    t0 = time.perf_counter()
     slide = incline_run(35.0)
     stick = incline_run(20.0)
+    t_incline = time.perf_counter() - t0
     m = {"slide.accel_err": abs(slide["a_fit"] / slide["a_exact"] - 1.0),
          "slide.dissipation_err": abs(slide["friction"] / slide["mu_N_slip"] - 1.0),
          "stick.motion": abs(stick["x"][-1]) / stick["free_slide"],
-         "slide.pairs_apart": float(slide["apart"])}
-    phase(f"friction-block: slide acceleration error {m['slide.accel_err']:.2e}, stick motion {m['stick.motion']:.1e}")
-    return dict(metrics=m, arrays=dict(t=slide["t"], x_slide=slide["x"], x_stick=stick["x"]),
-                params=dict(mu_static=0.6, mu_kinetic=0.4, theta_slide=35.0, theta_stick=20.0, packing="square"),
+         "slide.pairs_apart": float(slide["apart"]), "incline_wall_s": t_incline}
+    phase(f"slide acceleration error {m['slide.accel_err']:.2e}, stick motion {m['stick.motion']:.1e}")
+    t0 = time.perf_counter()
+    cyc = friction_cycle_run(cycles={"tiny": 1, "quick": 2, "full": 3}[size])
+    m.update(friction_cycle_metrics(cyc))
+    m["cycle.wall_s"] = time.perf_counter() - t0
+    phase(f"loop area {m['cycle.loop_area_err']:+.2e} against 4 mu N (u0 - mu N / k_t), friction "
+          f"{m['cycle.dissipation_err']:+.2e} against mu N slip")
+    return dict(metrics=m, arrays=dict(t=slide["t"], x_slide=slide["x"], x_stick=stick["x"], cycle_t=cyc["t"],
+                                       cycle_u=cyc["u"], cycle_F=cyc["F"]),
+                params=dict(mu_static=0.6, mu_kinetic=0.4, theta_slide=35.0, theta_stick=20.0, packing="square",
+                            cycle=dict(CYCLE, u0=cyc["u0"], N=cyc["N"], quarter_s=cyc["quarter"], surface="closed",
+                                       damping="local 0.7", dt=cyc["sim"].dt)),
                 notes=["NOT MET: the sliding block (slide.*) chatters, its contacts separate and it slides too fast; "
-                       "steady sliding of the undamped elastic blocks is unstable, with or without contact damping",
+                       "steady sliding of the undamped elastic blocks is unstable, with or without contact damping. "
+                       "Measured cause: the square lattice's gear mode (the block's bottom row ends the slide with "
+                       "rotations alternating +-7.8e-4 rad); with the element rotations locked (an experiment, not "
+                       "a scene option) the acceleration is within 0.05 %; dem.surface = closed, which stops the "
+                       "mode in the cyclic loop, blows up undamped (also without contacts)",
                        "stick.motion: the block's displacement over the run relative to a frictionless block's "
                        "(elastic deformation only when it sticks)",
-                       "not yet built: the cyclic tangential loading at constant normal force (loop area)"])
+                       "cycle.*: the block's top driven through +-u0 (u0 = 8 mu N / k, k a series estimate) under its "
+                       "own weight N, mu_s = mu_k = 0.4, square lattice, dem.surface = closed (the paper's bonded "
+                       "surface lets the interface elements counter-rotate like gears: every other pair rolls and the "
+                       "block slides at 0.94-0.97 mu N); the last full cycle's loop area (the drive's work) against "
+                       "4 mu N (u0 - mu N / k_t), k_t the measured stick slope F/u after each reversal (the series "
+                       "stiffness of base, interface pairs and block), fitted from the first sample at which no pair "
+                       "slips (cycle.stick_delay_transits after the reversal, in shear-wave transits of the block) "
+                       "until F has changed by mu N; one pair, at the block's end, slips on through the branch "
+                       "(cycle.fit_slipping = 1: partial slip where the drive's moment unloads the interface); the "
+                       "loop's corners are rounded by that progressive slip, so the area is below the closed form by "
+                       "about 0.04 u_stick / u0 (measured -1.1 / -0.46 / -0.22 % at u0 = 4 / 8 / 16 u_stick; "
+                       "-0.52 / -0.46 / -0.32 % at delta = 0.005 / 0.01 / 0.02)",
+                       "cycle.dissipation_err: friction dissipation over the cycle against mu N times the pairs' mean "
+                       "slip; cycle.damping_over_area, cycle.residual_over_area: the local damping's dissipation and "
+                       "the energy account's residual over the cycle, relative to the loop area (measured 1.9e-4 "
+                       "and -9e-6; 1 % and -1 % before the element pass stopped counting damping on rotations that "
+                       "dem.surface slaves); the loop area equals the friction dissipation "
+                       "(cycle.dissipation_vs_area)"])
 
 
 #: the sliding metrics are recorded, not gated: steady sliding chatters (measured: acceleration 20 %
 #: high, friction dissipation 0.80 x mu_k N slip, the contacts apart part of the time: up to all 21;
 #: with dem.contact_damping 0.05 / 0.2 / 0.5 the acceleration 9.0 / 1.02 / 1.8 % high, still
-#: chattering; tests/test_dem_fracture.py holds them as a strict xfail)
-FRICTION_TOL = {"stick.motion": ("<=", 1e-3)}
+#: chattering; tests/test_dem_fracture.py holds them as a strict xfail; the cause, measured: the
+#: square lattice's gear mode, see _friction_block's notes). The cyclic loop (the
+#: issue's 2 %, the friction's 1 %): measured -0.46 % (loop area), -0.08 % (friction against mu N slip),
+#: +3e-4 (friction against the loop area), k_t 8.0e10 N/m (the estimate 8.6e10), see the notes
+FRICTION_TOL = {"stick.motion": ("<=", 1e-3),
+                "cycle.loop_area_err": ("in", (-0.02, 0.02)),
+                "cycle.dissipation_err": ("in", (-0.01, 0.01)),
+                "cycle.dissipation_vs_area": ("in", (-0.01, 0.01)),
+                "cycle.normal_force_err": ("<=", 0.01)}
 
 register(Case("friction-block", "a block on a base across an unlinked Coulomb interface on an incline: sticks for "
-              "tan(theta) < mu_s, slides at g (sin - mu_k cos) above; friction dissipation mu_k N slip",
-              _friction_block, FRICTION_TOL, dict(tiny=10, quick=10, full=10)))
+              "tan(theta) < mu_s, slides at g (sin - mu_k cos) above; friction dissipation mu_k N slip; driven "
+              "tangentially through +-u0 under its weight N: loop area 4 mu N (u0 - mu N / k_t)",
+              _friction_block, FRICTION_TOL, dict(tiny=10, quick=15, full=20)))
 
 
 # ----------------------------------------------------------------------------- hole-initiation

@@ -156,7 +156,10 @@ def slid():
                    "times, 19 at the end: normal stress noise +-10 kPa against a 0.5 kPa preload, the rotations "
                    "ringing at +-0.4 rad/s; mu_s = mu_k gives the same), acceleration 20 % above g (sin - "
                    "mu_k cos), friction dissipation 0.80 x mu_k N slip (contacts apart part of the time); contact "
-                   "damping 0.05 / 0.2 / 0.5 gave 9.0 / 1.02 / 1.8 % and still chattered")
+                   "damping 0.05 / 0.2 / 0.5 gave 9.0 / 1.02 / 1.8 % and still chattered (0.1 / 0.2 / 0.3: 5.5 / 0.6 / "
+                   "0.7 %, at dt_safety 0.4 1.0 / 2.6 / 9.4 %, over 4 ms 8.8 / 6.5 / 12.9 %: not robust). Cause: the "
+                   "square lattice's gear mode (the bottom row's rotations alternate +-7.8e-4 rad); rotations locked "
+                   "(an experiment) give 0.05 %; dem.surface = closed stops the mode but blows up undamped")
 def test_block_on_an_incline_slides_at_the_closed_form_acceleration(slid):
     """Acceptance 5 (slide): tan(35 deg) > mu_s: a = g (sin - mu_k cos) within 1 %, the friction
     dissipation mu_k N times the slip within 1 %."""
@@ -180,6 +183,65 @@ def test_sliding_block_energy_balance(slid):
     assert 0.9 <= (ke + r["friction"]) / w_in <= 1.0
 
 
+@pytest.fixture(scope="module")
+def looped():
+    """The block driven tangentially through one steady cycle +-u0 under its own weight (run once
+    for the loop tests; about 6 s)."""
+    from benchmarks.cases_fracture import friction_cycle_metrics, friction_cycle_run
+
+    r = friction_cycle_run(cycles=1)
+    return r, friction_cycle_metrics(r)
+
+
+def test_cyclic_tangential_loop_area_is_the_spring_sliders(looped):
+    """Acceptance 5 (cycle): mu_s = mu_k = 0.4, u0 = 7.4 stick displacements; the loop area (the
+    drive's work over the cycle) equals 4 mu N (u0 - mu N / k_t) within 2 %, k_t the loop's
+    measured stick slope (measured -0.47 %: the corners are rounded by the partial slip at the
+    block's end). The loop is a Coulomb one: the sliding force is mu N and the pairs' normal
+    forces add up to the block's weight."""
+    r, m = looped
+    assert abs(m["cycle.loop_area_err"]) <= 0.02
+    assert m["cycle.u0_over_stick"] >= 5.0
+    assert m["cycle.fit_slipping"] <= 1.0 and m["cycle.k_t_branch_diff"] <= 0.01
+    assert 0.995 <= m["cycle.peak_force_over_muN"] <= 1.01
+    assert m["cycle.normal_force_err"] <= 0.01
+    # the stick slope against the series estimate (the pairs' springs in series with the simple shear
+    # of base and block; measured 0.93: the block also rocks under the drive's moment)
+    assert 0.85 <= m["cycle.k_t"] / m["cycle.k_t_estimate"] <= 1.0
+
+
+def test_cyclic_friction_dissipation_is_mu_N_slip_and_the_loop_area(looped):
+    """The friction dissipation over the cycle (dem.fracture.energies) equals mu N times the
+    pairs' mean slip within 1 % (measured -0.08 %) and the loop area within 1 % (measured 2e-4):
+    no damping enters the loop. The slip is the spring-slider's 4 (u0 - mu N / k_t) within 2 %."""
+    r, m = looped
+    assert abs(m["cycle.dissipation_err"]) <= 0.01
+    assert abs(m["cycle.dissipation_vs_area"]) <= 0.01
+    assert abs(m["cycle.slip_vs_spring_slider"]) <= 0.02
+
+
+def test_cyclic_loop_check_fails_on_a_wrong_friction_coefficient(looped):
+    """The check can fail: the closed form with mu 10 % off (0.44 or 0.36 for the run's 0.4)
+    misses the measured loop by about 8 %, beyond the 2 %."""
+    from benchmarks.cases_fracture import friction_cycle_metrics
+
+    r, _ = looped
+    for mu in (0.44, 0.36):
+        assert abs(friction_cycle_metrics(r, mu=mu)["cycle.loop_area_err"]) > 0.05
+
+
+def test_cyclic_loop_with_the_bonded_surface_rolls():
+    """Why the loop runs with dem.surface = "closed": with the paper's bonded surface the square
+    lattices' elements next to the interface counter-rotate like gears (a zero-energy mode), every
+    other pair rolls instead of slipping and the block slides at 0.94-0.97 mu N; the loop check
+    sees it (a coarse, fast run: delta 0.05; measured -3.8 %)."""
+    from benchmarks.cases_fracture import friction_cycle_metrics, friction_cycle_run
+
+    m = friction_cycle_metrics(friction_cycle_run(cycles=1, surface="bonded", delta=0.05))
+    assert m["cycle.loop_area_err"] < -0.02
+    assert m["cycle.peak_force_over_muN"] < 0.99
+
+
 @pytest.mark.parametrize("crit_name", list(CRITERIA) + ["mc-no-cutoff"])
 def test_compiled_criterion_equals_the_scene_ratio(crit_name):
     """The kernels' criterion (dem.kernels._criterion on the ftab row of dem.fracture.bond_tables'
@@ -195,3 +257,90 @@ def test_compiled_criterion_equals_the_scene_ratio(crit_name):
     got = np.array([_criterion(ftab, 1, *st[:, k]) for k in range(200)])
     want = crit.value(*st)
     assert np.allclose(got, want, rtol=1e-13, atol=1e-13 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("crit_name", list(CRITERIA) + ["mc-no-cutoff"])
+def test_skip_bound_holds_for_every_criterion(crit_name):
+    """dem.fracture.bound_factor: the criterion value is at most L max|component| on 20000 random
+    states and on every corner of the cube (where HMH reaches sqrt(7) m: the bound is tight there),
+    and the kernels' m = max(|sigma|, |tau|, R_i, R_j) bounds the lever-rule components t.s.t and
+    szz of the pair tensor (23) built from two random element stresses in a random direction."""
+    import itertools
+
+    from dem.fracture import bound_factor
+    from scene.fracture import MohrCoulomb
+
+    crit = MohrCoulomb(20e6, 30.0) if crit_name == "mc-no-cutoff" else make_fracture(CRITERIA[crit_name], "f").criterion
+    L = bound_factor(crit.code, crit.coefficients)
+    rng = np.random.default_rng(5)
+    st = rng.normal(0.0, 30e6, size=(4, 20000)) * rng.uniform(0.0, 1.0, size=(4, 1)) ** 3
+    corners = np.array(list(itertools.product((-1.0, 1.0), repeat=4))).T * 30e6
+    for s in (st, corners):
+        m = np.abs(s).max(axis=0)
+        assert np.all(crit.value(*s) <= L * m)
+    if crit_name == "hmh":
+        assert crit.value(*corners).max() >= 0.999999 * L * 30e6
+    # the lever rule of two elements' stresses (sxx, syy, sxy, szz), weights qj, qi
+    si, sj = rng.normal(0.0, 1.0, size=(2, 4, 20000))
+    th = rng.uniform(0.0, 2 * np.pi, 20000)
+    ex, ey = np.cos(th), np.sin(th)
+    qi, qj = rng.uniform(0.2, 1.0, size=(2, 20000))
+
+    def tt(s):
+        return s[0] * ey * ey + s[1] * ex * ex - 2.0 * s[2] * ex * ey
+
+    def R(s):
+        return np.maximum(np.maximum(np.abs(s[0]), np.abs(s[1])) + np.abs(s[2]), np.abs(s[3]))
+
+    stt = (tt(si) * qj + tt(sj) * qi) / (qi + qj)
+    szz = (si[3] * qj + sj[3] * qi) / (qi + qj)
+    bound = np.maximum(R(si), R(sj))
+    assert np.all(np.abs(stt) <= bound * (1 + 1e-12)) and np.all(np.abs(szz) <= bound * (1 + 1e-12))
+
+
+def _free_disc(bound_scale, track_work=False):
+    """The free fragmenting disc of benchmarks.fragmentation (d = 4 mm, 400 steps) with every
+    bond's skip bound fs / L (``model.fstr[:, 2]``) multiplied by ``bound_scale``; ``track_work``
+    runs the kernels' general bond loop, which tests each pair inline (without it, the loop of the
+    common fracture scene defers the tests of pairs above their bound to dem.kernels._break_pass)."""
+    from benchmarks import fragmentation as Fr
+
+    sim, _ = Fr.impact_sim(d=0.004, v0=5.0, wall=False)
+    sim.model.fstr[:, 2] *= np.float32(bound_scale)
+    x = sim.state.kin[:, :2]
+    sim.state.vel[:, :2] = 5.0 * (x - x.mean(axis=0)) / Fr.R
+    sim.advance(400, track_work=track_work)
+    return sim
+
+
+def test_skip_bound_changes_no_result():
+    """The kernels' bound (a pair whose tensor cannot reach its strength skips it) gives the same
+    run, bit for bit, as testing every pair's criterion (bound 0) on a disc that fragments. The
+    deferred tests (dem.kernels._break_pass) break the same pairs at the same steps, in the same
+    modes, as the inline ones (the general loop, run with ``track_work``); the two compiled loops
+    round differently (measured: positions apart by 3e-18 m after 5 steps, before any break, 1e-12
+    m after 400), so positions are compared to 1e-10 of their range. A bound 50 times too large
+    skips pairs that break, and the run differs (the check can fail)."""
+    from dem.state import BR_MODE, BR_T
+
+    runs = {k: _free_disc(k) for k in (1.0, 0.0, 50.0)}
+    runs["inline"] = _free_disc(1.0, track_work=True)
+    brk = {k: s.state.brk for k, s in runs.items()}
+    assert 50 < np.sum(brk[1.0][:, BR_T] >= 0)
+    assert np.array_equal(brk[1.0], brk[0.0]) and np.array_equal(runs[1.0].state.kin, runs[0.0].state.kin)
+    a, b = runs[1.0].state, runs["inline"].state
+    assert np.array_equal(a.status, b.status)
+    assert np.array_equal(a.brk[:, [BR_T, BR_MODE]], b.brk[:, [BR_T, BR_MODE]])
+    assert np.abs(a.kin[:, :2] - b.kin[:, :2]).max() <= 1e-10 * np.ptp(a.kin[:, :2])
+    assert np.sum(brk[50.0][:, BR_T] >= 0) < np.sum(brk[1.0][:, BR_T] >= 0)
+
+
+def test_slaved_rotations_keep_the_energy_account(looped):
+    """The cyclic loop runs the closed surface (dem.surface), whose open cells' rotations are slaved
+    to their neighbourhood: the element pass counts no damping on such a rotation and books the
+    moment that slaves it as external work, so the account closes over the cycle. Measured: local
+    damping 1.9e-4 of the loop area, residual -9e-6 of it (before, the damping torque was counted
+    but not applied: +0.98 % and -1.00 %)."""
+    _, m = looped
+    assert abs(m["cycle.damping_over_area"]) <= 2e-3
+    assert abs(m["cycle.residual_over_area"]) <= 1e-4
