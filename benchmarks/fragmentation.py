@@ -96,9 +96,15 @@ def crack_front(sim, window_steps=10):
     return np.diff(f) / np.diff(edges), edges[1:]
 
 
+#: the energy account's terms recorded per chunk by :func:`run_impact` (J; ``Simulation.energy_balance``)
+SERIES = ("kinetic", "stored", "fracture", "friction", "external", "residual")
+
+
 def run_impact(d=0.002, v0=5.0, safety=0.8, mu=0.5, chunk=100):
     """Run the impact for the time the disc's centre would take to travel 3 R (or 40 P-wave
-    transits of the disc, the shorter); returns the measured dict."""
+    transits of the disc, the shorter); returns the measured dict, with the energy account
+    (``Simulation.energy_balance``) after each chunk of ``chunk`` steps in ``series`` (times ``t``
+    and the terms :data:`SERIES`) and the simulation (``sim``)."""
     from dem.fracture import energies
     from dem.state import BR_T
 
@@ -109,20 +115,26 @@ def run_impact(d=0.002, v0=5.0, safety=0.8, mu=0.5, chunk=100):
     t_end = min(3 * R / v0, 40 * 2 * R / cp + 0.2 * d / v0)
     n = int(t_end / sim.dt)
     worst = 0.0
+    series = {k: [] for k in ("t",) + SERIES}
     wall0 = time.perf_counter()
     while sim.state.step < n:
         sim.advance(min(chunk, n - sim.state.step), track_work=True)
-        worst = max(worst, abs(ke0 - sim.kinetic_energy - sim.state.work) / ke0)
+        bal = sim.energy_balance(ke0)
+        worst = max(worst, abs(bal["residual"]) / ke0)
+        series["t"].append(sim.state.t)
+        for k in SERIES:
+            series[k].append(bal[k])
     e = energies(sim)
     speeds, _ = crack_front(sim)
     cr = rayleigh_speed()
     return dict(d=d, v0=v0, dt_safety=safety, mu=mu, n=sim.n, steps=n, dt=sim.dt, builds=sim.broad.builds,
                 wall_s=time.perf_counter() - wall0, breaks=int(np.sum(sim.state.brk[:, BR_T] >= 0)),
                 bonds=sim.packing.n_bonds, input_J=ke0, kinetic_J=sim.kinetic_energy, internal_work_J=sim.state.work,
-                residual=(ke0 - sim.kinetic_energy - sim.state.work) / ke0, worst_residual=worst, **{
+                residual=sim.energy_balance(ke0)["residual"] / ke0, worst_residual=worst, **{
                     f"{k}_J": v for k, v in e.items() if k != "slip"},
                 rayleigh_m_s=cr, front_windows=len(speeds), front_max_m_s=float(speeds.max(initial=0.0)),
-                front_above_rayleigh=float(np.mean(speeds > cr)) if len(speeds) else 0.0)
+                front_above_rayleigh=float(np.mean(speeds > cr)) if len(speeds) else 0.0,
+                external_J=sim.state.wext, series={k: np.array(v) for k, v in series.items()}, sim=sim)
 
 
 def run_free(d=0.002, v0=5.0, steps=2000, chunk=200):
@@ -165,7 +177,8 @@ def main(argv=None):
     print(f"free disc: {f['breaks']}/{f['bonds']} bonds broken, momentum change {f['momentum_change']:.2e} of sum m|v|")
     if a.json:
         with open(a.json, "w") as fh:
-            json.dump(dict(impact=rows, free=f), fh, indent=2)
+            json.dump(dict(impact=[{k: v for k, v in r.items() if k not in ("series", "sim")} for r in rows], free=f),
+                      fh, indent=2)
     return rows, f
 
 

@@ -231,9 +231,34 @@ def fig_cracks(a, c):
              "of each run")]
 
 
+def fig_energy(a, c):
+    """The energy account of each run of ``energy-balance`` (arrays ``<run>_t``, ``_kinetic``,
+    ``_stored``, ``_fracture``, ``_friction``, ``_residual``) as fractions of the input, and the
+    broken bonds by mode (:func:`fig_cracks`)."""
+    plt = _plt()
+    runs = [k[: -len("_residual")] for k in a if k.endswith("_residual")]
+    if not runs:
+        return []
+    prm = c.get("params", {})
+    fig, axs = plt.subplots(1, len(runs), figsize=(5.2 * len(runs), 3.8), squeeze=False)
+    for ax, run in zip(axs[0], runs):
+        e0 = prm.get(run, {}).get("input_J") or 1.0
+        t = 1e3 * a[f"{run}_t"]
+        for k, col in (("kinetic", "tab:blue"), ("stored", "tab:orange"), ("fracture", "tab:red"),
+                       ("friction", "tab:green")):
+            ax.plot(t, a[f"{run}_{k}"] / e0, color=col, label=k)
+        ax.plot(t, 100 * a[f"{run}_residual"] / e0, "k--", label="residual x 100")
+        ax.set_xlabel("t (ms)"), ax.set_ylabel("fraction of the input energy"), ax.legend(fontsize=7)
+        ax.set_title(f"{run}", fontsize=9)
+    out = [(f"{c['name']}_account.png", _png(fig), f"{c['name']}: the energy account over the run (the residual "
+            "magnified 100 times)")]
+    return out + fig_cracks(a, {**c, "params": {}})
+
+
 FIGS = {"plastic-hole": fig_plastic_hole, "plastic-inclusion": fig_plastic_inclusion, "isotropy": fig_isotropy,
         "poisson-range": fig_poisson, "lame": fig_lame, "kirsch": fig_kirsch,
-        "inclusion": fig_inclusion, "hole-initiation": fig_cracks, "brazilian": fig_cracks}
+        "inclusion": fig_inclusion, "hole-initiation": fig_cracks, "brazilian": fig_cracks,
+        "energy-balance": fig_energy}
 
 
 def field_maps(name, a):

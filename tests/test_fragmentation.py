@@ -55,3 +55,29 @@ def test_momentum_of_a_free_fragmenting_disc_is_conserved():
     f = F.run_free(d=0.002, v0=5.0, steps=1000)
     assert f["breaks"] > 0.5 * f["bonds"]
     assert f["momentum_change"] < 1e-13  # measured 4.7e-16
+
+
+def test_energy_balance_case_gates_the_residual_of_a_coarse_step(impacts):
+    """The ``energy-balance`` verify case's gate sees an account that does not close: the
+    frictionless impact at the default dt_safety 0.8 (measured 5.6 % of the input) fails
+    ``frictionless.worst_residual``; at 0.2 it passes. The case's metrics are those of the same
+    run (benchmarks.cases_energy)."""
+    from benchmarks import cases as C
+
+    case = C.CASES["energy-balance"]
+    for safety, ok in ((0.2, True), (0.8, False)):
+        r = impacts[0.0, safety]
+        _, checks, _ = case.evaluate({"frictionless.worst_residual": r["worst_residual"]}, size="quick")
+        assert checks["frictionless.worst_residual"] is ok
+
+
+def test_energy_account_series_closes_at_every_chunk(impacts):
+    """The account recorded per 100-step chunk (benchmarks.fragmentation.SERIES): kinetic + stored +
+    fracture + friction + residual = the input at every chunk (the terms are Simulation.energy_balance's,
+    external work zero: the wall does not move), and the kinetic energy falls from the input."""
+    r = impacts[0.5, 0.2]
+    s, e0 = r["series"], r["input_J"]
+    total = s["kinetic"] + s["stored"] + s["fracture"] + s["friction"] + s["residual"] - s["external"]
+    assert np.allclose(total, e0, rtol=1e-12, atol=0.0)
+    assert np.all(np.abs(s["external"]) <= 1e-12 * e0)
+    assert s["kinetic"][-1] < 0.8 * e0 and np.all(np.abs(s["residual"]) < 0.01 * e0)
