@@ -17,7 +17,7 @@ stress wave nucleates ahead of the front are faster than any crack; measured 1.6
 """
 from __future__ import annotations
 
-from . import cases_fracture as _F  # noqa: F401  (registers the earlier fracture cases first)
+from . import cases as _cases  # noqa: F401  (every earlier case registers first, whoever imports first)
 from . import fragmentation as Fr
 from .registry import Case, phase, register
 
@@ -69,12 +69,12 @@ def _tolerances(runs):
     t = {}
     for name, mu, _ in runs:
         t.update({f"{name}.worst_residual": ("<=", 0.01), f"{name}.broken_fraction": ("in", (0.3, 0.99)),
-                  f"{name}.fracture_share": ("in", (0.02, 0.5)), f"{name}.external_share": ("<=", 1e-12),
+                  f"{name}.fracture_share": ("in", (0.03125, 0.5)), f"{name}.external_share": ("<=", 1e-12),
                   f"{name}.front_above_rayleigh": ("<=", 0.15)})
         if mu > 0:
-            t[f"{name}.friction_share"] = ("in", (0.1, 0.9))
+            t[f"{name}.friction_share"] = ("in", (0.125, 0.875))  # (bands exact in binary: scaled to themselves)
         else:
-            t[f"{name}.friction_share"] = ("<=", 0.0)
+            t[f"{name}.friction_share"] = ("<=", 1e-12)
     t.update({"free.momentum_change": ("<=", 1e-13), "free.broken_fraction": ("in", (0.3, 1.0))})
     return t
 

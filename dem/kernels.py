@@ -300,14 +300,17 @@ def _coulomb(t_tr, sig, mus, muk, slipping, kt, t_old, st):
     return t_tr, 0.0, 0.0, False
 
 
-def _breaks_py(b, s, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, fid, fstr, ftab, brk, tnow):
+def _breaks_py(b, s, i, j, pr, tabs, tnow):
     """Whether linked pair b breaks now, on the criterion of its pair stress tensor (23) (see
-    :func:`_contact`); a break is recorded in ``brk[b]`` (``BR_E``: the elastic energy the pair
+    :func:`_contact`; ``pr`` = (qi, qj, ex, ey, s_new, t_new, k_n, k_t, st), ``tabs`` = (fid,
+    fstr, ftab, brk)); a break is recorded in ``brk[b]`` (``BR_E``: the elastic energy the pair
     held, from which the caller subtracts what it still carries). Compiled twice: ``_breaks``, a
     call, for the bond loops (inlined there, its code, even where never run, cost the pairs far
     from their strength a third of the fracture step, measured), and ``_breaks_inline`` for
     :func:`_break_pass`, which tests pairs near their strength (as a call per pair, with its arrays
     passed, testing every pair was 5x slower, measured)."""
+    qi, qj, ex, ey, s_new, t_new, k_n, k_t, st = pr
+    fid, fstr, ftab, brk = tabs
     f = fid[b]
     if ftab[f, 0] < 0.0:  # (this pair never breaks)
         return False
@@ -405,7 +408,7 @@ def _contact(b, stt, sr, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, statu
             return s_new, t_new, 0  # (the pair cannot reach its strength this step)
         if defer:
             return s_new, t_new, 1
-        if not _breaks(b, s, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, fid, fstr, ftab, brk, tnow):
+        if not _breaks(b, s, i, j, (qi, qj, ex, ey, s_new, t_new, k_n, k_t, st), (fid, fstr, ftab, brk), tnow):
             return s_new, t_new, 0
         broke = True
     sc, tc = _touch(b, stt, broke, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, dr, t_old)
@@ -495,12 +498,15 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
 
 
 @njit
-def _break_pass(bptr, bj, bcon, bst, bf, shear_scale, s, rb, status, fid, fstr, ftab, brk, tnow):
+def _break_pass(bonds_, bst, bf, shear_scale, s, rb, status, tabs, tnow):
     """The fracture test that :func:`_pair` deferred (``defer``): after the bond loop, every
     linked pair above its bound (:func:`_contact`) is tested on the stresses it got this step
     (``bst``, the normal in ``bf``); one that breaks carries the contact law from now on (its
     force in ``bf`` and its tau in ``bst`` replaced). Pairs are independent, so the result is
-    the loop's own. Returns the change of the sum of |f|_1."""
+    the loop's own. ``bonds_`` = (bond_ptr, bj, bcon), ``tabs`` = (fid, fstr, ftab, brk).
+    Returns the change of the sum of |f|_1."""
+    bptr, bj, bcon = bonds_
+    fid, fstr, ftab, brk = tabs
     dfs = 0.0
     for e in range(bptr.shape[0] - 1):
         i = np.uint64(e)
@@ -518,8 +524,7 @@ def _break_pass(bptr, bj, bcon, bst, bf, shear_scale, s, rb, status, fid, fstr, 
             if _holds(b, sg, tu, rb, i, j, fstr):
                 continue  # (below its bound: not deferred)
             kt = shear_scale * a
-            if _breaks_inline(b, s, i, j, bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, sg, tu, a, kt, st, fid, fstr, ftab,
-                              brk, tnow):
+            if _breaks_inline(b, s, i, j, (bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, sg, tu, a, kt, st), tabs, tnow):
                 sc, tc = _touch(b, LINKED, True, sg, tu, a, kt, st, status, fid, fstr, ftab, brk, 0.0, tu)
                 bst[b, BS_TAU] = tc
                 fx = st * (sc * ex - tc * ey)
@@ -537,17 +542,18 @@ def _i_end(kin, dm, i):
 
 
 @njit(parallel=True)
-def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work, s, rb, frac, tnow):
+def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work, sr, frac, tnow):
     """Incremental pair law per bond; returns (internal work increment, sum of |f|_1).
 
     ``topo.bcon[b]`` = [1/(a_i + a_j), q_i cG_i, q_j cG_j, q_i, q_j, S_t] (columns ``BC_*``);
     ``bs.bst[b]`` = [r_prev, sigma, tau] (updated); ``bs.bf[b]`` = [nx, ny, fx, fy] (written:
     normal from i to j, force on i). With ``frac`` (:mod:`dem.fracture`) linked pairs break on
-    their pair stress tensor, built with the element stresses ``s`` of the last element pass
-    (``rb``: their bounds :func:`_rbound`),
+    their pair stress tensor, built with the element stresses of the last element pass (``sr`` =
+    (stresses, their bounds :func:`_rbound`)),
     and unlinked pairs carry no tension (``bs.status``, ``bs.brk``; ``tnow`` the time
     recorded for a break; the fracture tests of pairs above their bound deferred to
     :func:`_break_pass`)."""
+    s, rb = sr  # (unpacked here: a tuple argument cannot enter the parallel region)
     bst = bs.bst
     bf = bs.bf
     status = bs.status
@@ -574,7 +580,7 @@ def bonds(kin, topo, H, dH, periodic, dm, shear_scale, bs, track_work, s, rb, fr
         fsum += fs
         nd += d_
     if frac and nd > 0:  # (the deferred fracture tests, one thread: few pairs are near their strength)
-        fsum += _break_pass(bptr, bj, bcon, bst, bf, shear_scale, s, rb, status, fid, fstr, ftab, brk, tnow)
+        fsum += _break_pass((bptr, bj, bcon), bst, bf, shear_scale, s, rb, status, (fid, fstr, ftab, brk), tnow)
     return work, fsum
 
 
@@ -837,7 +843,7 @@ def _scatter_next(i, kin, adj_ptr, adj_mid, adj_b, adj_nb, adj_f, adj_o, bf, dHn
 
 
 @njit(parallel=True)
-def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc, rb):
+def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, bufs):
     """Gather forces, moments and the average stress; integrate (leapfrog).
 
     ``bs.bf[b]`` = [nx, ny, fx, fy] of bond b (from its i to its j; force on i), used with the
@@ -858,7 +864,9 @@ def elements(topo, el, loads, mo, bs, pl, ctl, serial, stable, dHn, nxt, fc, rb)
     code may scatter, and the data are in cache; ``dHn``: the next step's cell increment).
     Otherwise a parallel loop over the elements (``stable``, ``dHn``, ``nxt`` unused). ``fc``: the
     per-element sums of the contact pass (:func:`contacts`; no rows: no broad phase). ``rb``: with
-    ``ctl.frac``, each element's stress bound :func:`_rbound` (written; the next bond pass reads it)."""
+    ``ctl.frac``, each element's stress bound :func:`_rbound` (written; the next bond pass reads it).
+    ``bufs`` = (``nxt``, ``fc``, ``rb``)."""
+    nxt, fc, rb = bufs
     adj_ptr = topo.adj_ptr
     adj_mid = topo.adj_mid
     adj_b = topo.adj_b
@@ -1198,18 +1206,19 @@ def _bond_loop(bptr, kin, bj, sh, H, dH, periodic, bcon, dm, shear_scale, bst, b
         if plastic:
             ny += _trial_of(e, ax, ay, axy, acc, tp)
     if defer and nd > 0:
-        fsum += _break_pass(bptr, bj, bcon, bst, bf, shear_scale, s_, rb, status, fid, fstr, ftab, brk, tnow)
+        fsum += _break_pass((bptr, bj, bcon), bst, bf, shear_scale, s_, rb, status, (fid, fstr, ftab, brk), tnow)
     return work, fsum, ny
 
 
 @njit(parallel=True)
-def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, acc, marg, rb):
+def bonds_serial(flags, sw, cell, topo, el, mat, mo, dm, bs, pl, bufs):
     """The one-thread driver's bond pass of a step (one parallel region of one iteration).
     ``flags`` = (gather, full, fracture): with ``gather``, first the volumetric gather into ``dm``; then
     the fused bond loop (:func:`_bond_loop`, with the trial where ``full``), compiled with the
     switches as constants in the common cases. ``cell`` = (H, dH, shear scale, load factor,
     external forces, fixed DOFs, time of the step). Returns
     (internal work, sum of |f|_1, yielding elements)."""
+    acc, marg, rb = bufs  # (the driver's buffers: trial sums, plastic margins, fracture bounds)
     gather_dm = flags[0]
     full = flags[1]
     frac = flags[2]
@@ -1332,11 +1341,11 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct):
         if serial:
             flags = (stable and step == 0 and not sw.dm_ready, full, sw.fracture)
             wk, fsum, ny = bonds_serial(flags, sw, (H, dH, par.shear_scale, f_now, loads.fext, loads.fixmask, t), topo,
-                                        el, mat, mo, dm, bs, pl, acc, marg, rb)
+                                        el, mat, mo, dm, bs, pl, (acc, marg, rb))
         else:
             if stable:
                 volumetric(mo.kin, topo, el, dH, sw.periodic, bs.bf, dm, sw.fracture, bs.status)
-            wk, fsum = bonds(mo.kin, topo, H, dH, sw.periodic, dm, par.shear_scale, bs, sw.track_work, mo.s, rb,
+            wk, fsum = bonds(mo.kin, topo, H, dH, sw.periodic, dm, par.shear_scale, bs, sw.track_work, (mo.s, rb),
                              sw.fracture, t)  # (a break's time: that of the positions the pass sees)
             ny = 0
             if full:
@@ -1356,12 +1365,12 @@ def _drive(serial, par, sw, topo, el, mat, loads, prog, mo, bs, pl, ct):
         ctl = Step(f_now, dt, par.damp_local, par.damp_visc, par.max_step, lag, sw.periodic, sw.plastic and ny > 0,
                    diag, skip_ok or broad, A, par.gx, par.gy, sw.fracture)
         if serial:
-            r = elements(topo, el, loads, mo, bs, pl, ctl, True, stable, dHn, nxt, ct.fc, rb)
+            r = elements(topo, el, loads, mo, bs, pl, ctl, True, stable, dHn, (nxt, ct.fc, rb))
             if stable:  # the next step's term is in nxt: the two arrays swap roles
                 dm, nxt = nxt, dm
                 swapped = not swapped
         else:
-            r = elements(topo, el, loads, mo, bs, pl, ctl, False, False, dHn, nxt, ct.fc, rb)
+            r = elements(topo, el, loads, mo, bs, pl, ctl, False, False, dHn, (nxt, ct.fc, rb))
         umax = r[7]  # the increments the next step's bonds will see
         tmax = r[8]
         t += dt

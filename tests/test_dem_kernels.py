@@ -70,7 +70,7 @@ def test_kernels_match_numpy_reference(random_sim):
     bf = s.bf.copy()
     dH = np.zeros((2, 2))
     K.bonds(s.kin, m.topo, s.H_prev, dH, m.periodic, dm, m.shear_scale, BondState(bst, bf, s.status, s.brk), False,
-            s.s, False, 0.0)
+            (s.s, np.zeros(0)), False, 0.0)
     rtol = 2e-6  # the kernels keep bond constants in single precision
     assert np.allclose(bst[:, 1], sig, rtol=rtol, atol=rtol * np.abs(sig).max())
     assert np.allclose(bst[:, 2], tau, rtol=rtol, atol=rtol * np.abs(tau).max())
@@ -83,7 +83,7 @@ def test_kernels_match_numpy_reference(random_sim):
                  frac=False)
     _, _, pl = s.bundles(np.zeros(8))
     K.elements(m.topo, m.elem, loads, mo, BondState(s.bst, bf, s.status, s.brk), pl, ctl, False, False,
-               np.zeros((2, 2)), np.zeros(0), np.zeros((0, 6)))
+               np.zeros((2, 2)), (np.zeros(0), np.zeros((0, 6)), np.zeros(0)))
     scale = np.abs(F).max() + np.abs(f).max()
     assert np.allclose(f, F, atol=rtol * scale)
     ss = np.abs(stress).max()
