@@ -265,11 +265,26 @@ class Case:
                     arrays=out.get("arrays", {}))
 
 
+#: the case modules in the suite's order: :data:`CASES` lists their cases in it (and each module's
+#: in its registration order) whichever module was imported first
+MODULE_ORDER = ("benchmarks.cases", "benchmarks.cases_plastic", "benchmarks.cases_fracture",
+                "benchmarks.cases_brazilian", "benchmarks.cases_energy")
+
+
+def _rank(case):
+    mod = getattr(case.runner, "__module__", "")
+    return MODULE_ORDER.index(mod) if mod in MODULE_ORDER else len(MODULE_ORDER)
+
+
 def register(case: Case) -> Case:
-    """Add ``case`` to :data:`CASES` (a second case of the same name is an error)."""
+    """Add ``case`` to :data:`CASES` (a second case of the same name is an error), in the
+    suite's order (:data:`MODULE_ORDER`; the same dict, reordered in place)."""
     if case.name in CASES and CASES[case.name] is not case:
         raise ValueError(f"a case named {case.name!r} is already registered")
     CASES[case.name] = case
+    items = sorted(CASES.items(), key=lambda kv: _rank(kv[1]))  # (stable: registration order within a module)
+    CASES.clear()
+    CASES.update(items)
     return case
 
 
