@@ -397,10 +397,10 @@ def _contact(b, stt, sr, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, statu
     pair tensor is at most ``m = max(|sigma|, |tau|, R_i, R_j)`` in magnitude (``R_e``, ``rb[e]``,
     bounds t.s.t and the lever rule's szz), and the criterion is at most ``L m``; ``fstr[b, 2]`` =
     fs / L (inf where the pair never breaks). Below it the pair holds without building its tensor
-    or reading the criterion's row. With ``defer`` (a literal) a linked pair above the bound is
-    only counted: returns (sigma, tau, 1) as if it held, and :func:`_break_pass` tests it after
-    the bond loop (the code of the test in the loop, even not taken, cost the pairs far from their
-    strength a third of the step). Returns (sigma, tau, deferred: 0 or 1)."""
+    or reading the criterion's row. With ``defer`` (every loop but the one-thread plastic one)
+    a linked pair above the bound is only counted: returns (sigma, tau, 1) as if it held, and
+    :func:`_break_pass` tests it after the bond loop (the code of the test in the loop, even not
+    taken, cost the pairs far from their strength a third of the step). Returns (sigma, tau, deferred: 0 or 1)."""
     s, rb = sr
     broke = False
     if stt == LINKED:
