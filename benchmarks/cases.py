@@ -518,7 +518,8 @@ register(Case("inclusion", "circular inclusion stiffer / softer than the matrix:
 from . import cases_plastic  # noqa: E402, F401  (registers the plastic cases after the elastic ones)
 from . import cases_fracture  # noqa: E402, F401  (and the fracture and contact cases after those)
 from . import cases_brazilian  # noqa: E402, F401  (the Brazilian disc)
-from . import cases_energy  # noqa: E402, F401  (the fragmenting disc's energy account last)
+from . import cases_energy  # noqa: E402, F401  (the fragmenting disc's energy account)
+from . import cases_friction  # noqa: E402, F401  (rate-and-state friction last)
 # isort: on
 
 if __name__ == "__main__":   # python -m benchmarks.cases NAME [--full|--tiny]

@@ -302,15 +302,20 @@ def incline_scene(theta_deg, mu_s=0.6, mu_k=0.4, g=9.81, W=0.08, H=0.04, d=0.004
     })
 
 
-def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, **kw):
+def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, dt_factor=1.0, **kw):
     """Run :func:`incline_scene`: first the block settles on the base under the normal part of
     gravity alone (local damping 0.7, to an unbalanced-force ratio of 1e-6); then, undamped, the
     tangential part is ramped in over ``ramp`` s (a sudden load would overshoot twice its static
     value and slip a block that sticks) and held for ``t_end`` s. Returns the block's
     centre-of-mass x(t) (relative to the start of the second phase), the acceleration fitted by a
     quadratic through the samples after the ramp and a quarter of ``t_end``, its closed form, the
-    friction dissipated in the second phase, mu_k N times the block's slip over it, and the
-    largest number of interface pairs apart at any sample."""
+    friction dissipated in the second phase, mu_k N times the block's slip over it, the
+    largest number of interface pairs apart at any sample (``apart``), the time
+    after the start of the second phase at which a pair was first seen apart (``t_apart``, inf if
+    never), and per sample the spread (standard deviation) of sigma_yy over the block's interface
+    row (``syy_spread``, Pa) against the weight's mean pressure on it (``preload``, Pa).
+    ``dt_factor`` scales the time step (``chunk`` scales by its inverse, so the samples keep their
+    times)."""
     from dem.fracture import energies
     from dem.simulation import Simulation
     from dem.state import SEPARATED
@@ -319,7 +324,8 @@ def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, **kw):
     sim = Simulation(sc)
     gx, gy = sim.gravity
     sim.gravity, sim.damp_local = (0.0, gy), 0.7
-    sim.dt = min(sim.dt, 0.8 * sim.model.critical_dt(0.7))
+    sim.dt = min(sim.dt, 0.8 * sim.model.critical_dt(0.7)) * dt_factor
+    chunk = max(1, int(round(chunk / dt_factor)))
     while sim.state.t < 0.05 and not (sim.state.step > 0 and sim.unbalanced_ratio < 1e-6):
         sim.advance(500)
     settle_ratio = sim.unbalanced_ratio
@@ -327,14 +333,23 @@ def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, **kw):
     blk = sim.model.mat_id == sc.material_index("block")
     m = 1.0 / sim.model.inv_m[blk]
     x0 = (m * sim.state.x[blk, 0]).sum() / m.sum()
+    bi, bj = sim.model.topo.bi, sim.model.topo.bj
+    across = sim.model.mat_id[bi] != sim.model.mat_id[bj]
+    row = np.where(blk[bi[across]], bi[across], bj[across])  # the block's interface row
+    bx0, _, bx1, _ = sc.geometry.bbox
+    preload = float(m.sum()) * abs(gy) / (bx1 - bx0)
     t0, fric0 = sim.state.t, energies(sim)["friction"]
-    ts, xs, apart = [0.0], [0.0], 0
+    ts, xs, apart, t_apart, spread = [0.0], [0.0], 0, math.inf, [float(np.std(sim.state.s[row, 1]))]
     while sim.state.t - t0 < ramp + t_end:
         sim.gravity = (gx * min(1.0, (sim.state.t - t0) / ramp) if ramp > 0 else gx, gy)
         sim.advance(chunk)
         ts.append(sim.state.t - t0)
         xs.append((m * sim.state.x[blk, 0]).sum() / m.sum() - x0)
-        apart = max(apart, int(np.sum(sim.state.status == SEPARATED)))
+        spread.append(float(np.std(sim.state.s[row, 1])))
+        n_apart = int(np.sum(sim.state.status == SEPARATED))
+        if n_apart and t_apart == math.inf:
+            t_apart = ts[-1]
+        apart = max(apart, n_apart)
     ts, xs = np.array(ts), np.array(xs)
     sel = ts >= ramp + 0.25 * t_end
     a_fit = 2.0 * np.polyfit(ts[sel], xs[sel], 2)[0]
@@ -345,7 +360,8 @@ def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, **kw):
     N = float(m.sum()) * g * math.cos(th)
     return dict(t=ts, x=xs, a_fit=float(a_fit), a_exact=a_exact, sim=sim,
                 friction=energies(sim)["friction"] - fric0, mu_N_slip=fr.mu_kinetic * N * float(xs[-1]),
-                free_slide=0.5 * g * math.sin(th) * t_end ** 2, settle_ratio=settle_ratio, apart=apart)
+                free_slide=0.5 * g * math.sin(th) * t_end ** 2, settle_ratio=settle_ratio, apart=apart,
+                t_apart=t_apart, syy_spread=np.array(spread), preload=preload)
 
 
 #: the cyclic tangential loop of ``friction-block`` (:func:`friction_cycle_run`): mu_s = mu_k = mu;
@@ -547,12 +563,12 @@ def _friction_block(size):
                 params=dict(mu_static=0.6, mu_kinetic=0.4, theta_slide=35.0, theta_stick=20.0, packing="square",
                             cycle=dict(CYCLE, u0=cyc["u0"], N=cyc["N"], quarter_s=cyc["quarter"], surface="closed",
                                        damping="local 0.7", dt=cyc["sim"].dt)),
-                notes=["NOT MET: the sliding block (slide.*) chatters, its contacts separate and it slides too fast; "
-                       "steady sliding of the undamped elastic blocks is unstable, with or without contact damping. "
-                       "Measured cause: the square lattice's gear mode (the block's bottom row ends the slide with "
-                       "rotations alternating +-7.8e-4 rad); with the element rotations locked (an experiment, not "
-                       "a scene option) the acceleration is within 0.05 %; dem.surface = closed, which stops the "
-                       "mode in the cyclic loop, blows up undamped (also without contacts)",
+                notes=["NOT MET: the sliding block (slide.*) chatters, its contacts separate and it slides too fast. "
+                       "Measured cause (benchmarks/incline_study.py): steady sliding of the undamped elastic block "
+                       "with Coulomb friction is unstable; the pairs come apart at the same time at dt, dt/2, dt/4 and "
+                       "at d = 8, 4, 2 mm, later at smaller mu, never without friction; the friction dissipation stays "
+                       "0.8 x mu_k N slip at every dt (the rest feeds the vibration), the acceleration's excess "
+                       "halves with dt (first order)",
                        "stick.motion: the block's displacement over the run relative to a frictionless block's "
                        "(elastic deformation only when it sticks)",
                        "cycle.*: the block's top driven through +-u0 (u0 = 8 mu N / k, k a series estimate) under its "
@@ -579,7 +595,7 @@ def _friction_block(size):
 #: high, friction dissipation 0.80 x mu_k N slip, the contacts apart part of the time: up to all 21;
 #: with dem.contact_damping 0.05 / 0.2 / 0.5 the acceleration 9.0 / 1.02 / 1.8 % high, still
 #: chattering; tests/test_dem_fracture.py holds them as a strict xfail; the cause, measured: the
-#: square lattice's gear mode, see _friction_block's notes). The cyclic loop (the
+#: undamped elastic problem with Coulomb friction is unstable, benchmarks/incline_study.py). The cyclic loop (the
 #: issue's 2 %, the friction's 1 %): measured -0.46 % (loop area), -0.08 % (friction against mu N slip),
 #: +3e-4 (friction against the loop area), k_t 8.0e10 N/m (the estimate 8.6e10), see the notes
 FRICTION_TOL = {"stick.motion": ("<=", 1e-3),

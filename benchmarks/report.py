@@ -255,10 +255,39 @@ def fig_energy(a, c):
     return out + fig_cracks(a, {**c, "params": {}})
 
 
+def fig_rate_state(a, c):
+    """``rate-state``: each velocity step's mu against slip (in Dc, from the step) with the law's
+    steady values, and the spring-slider's block rate over the drive's against time."""
+    plt = _plt()
+    laws = [k[: -len("_theta")] for k in a if k.endswith("_theta")]
+    springs = [k[: -len("_v")] for k in a if k.endswith("_v") and k.startswith("k")]
+    fig, axs = plt.subplots(1, 2, figsize=(10.4, 3.8))
+    rs = c.get("params", {}).get("RS", {})
+    Dc = rs.get("Dc", 1.0)
+    lo, hi = np.inf, -np.inf
+    for law in laws:
+        s = (a[f"{law}_slip"] - np.interp(0.0, a[f"{law}_t"], a[f"{law}_slip"])) / Dc
+        sel = s >= -2.0
+        axs[0].plot(s[sel], a[f"{law}_mu"][sel], label=f"{law} law")
+        lo, hi = min(lo, a[f"{law}_mu"][sel].min()), max(hi, a[f"{law}_mu"][sel].max())
+    if np.isfinite(lo):
+        axs[0].set_ylim(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
+    axs[0].set_xlim(-2, None), axs[0].set_xlabel("slip since the step / Dc"), axs[0].set_ylabel("mu (interface)")
+    axs[0].set_title(f"V {rs.get('V1', 0):g} -> {rs.get('V2', 0):g} m/s", fontsize=9), axs[0].legend(fontsize=7)
+    for sp in springs:
+        kk = c.get("metrics", {}).get(f"{sp}.k_over_kc")
+        axs[1].semilogy(1e3 * a[f"{sp}_t"], np.maximum(a[f"{sp}_v"], 1e-6),
+                        label=f"k = {kk:.3g} k_c" if kk is not None else sp)
+    axs[1].set_xlabel("t (ms) after the pre-stretch"), axs[1].set_ylabel("block rate / drive rate")
+    axs[1].set_title("spring-slider: stick-slip below k_c, steady above", fontsize=9), axs[1].legend(fontsize=7)
+    return [(f"{c['name']}.png", _png(fig), f"{c['name']}: friction through the velocity steps, and the "
+             "spring-slider's block rate")]
+
+
 FIGS = {"plastic-hole": fig_plastic_hole, "plastic-inclusion": fig_plastic_inclusion, "isotropy": fig_isotropy,
         "poisson-range": fig_poisson, "lame": fig_lame, "kirsch": fig_kirsch,
         "inclusion": fig_inclusion, "hole-initiation": fig_cracks, "brazilian": fig_cracks,
-        "energy-balance": fig_energy}
+        "energy-balance": fig_energy, "rate-state": fig_rate_state}
 
 
 def field_maps(name, a):

@@ -50,6 +50,14 @@ from .state import (
     CS_CODE,
     CS_SIG,
     CS_TAU,
+    FT_A,
+    FT_B,
+    FT_COLS,
+    FT_DC,
+    FT_LAW,
+    FT_MU0,
+    FT_TH0,
+    FT_V0,
     LINKED,
     SEPARATED,
 )
@@ -64,14 +72,15 @@ def bond_tables(scene, packing, mat_id, mass, k_n, St):
     damping (``k_n`` the pair's stiffness, Pa/m, m* the reduced mass, S_t the face area) and fs / L
     (:func:`bound_factor`; inf where the pair never breaks), all float32; the
     rows [criterion code (-1: the pair never breaks), its four parameters, mu_s, mu_k, contact
-    damping / dt (0 here)] and the initial pair states (``SEPARATED`` across an interface
+    damping / dt (0 here), the friction law and its rate-and-state parameters (columns
+    ``dem.state.FT_*``; 1 / dt 0 here)] and the initial pair states (``SEPARATED`` across an interface
     that starts unlinked: such pairs touch when the pair law puts them in compression)."""
     mi, mj = mat_id[packing.bi], mat_id[packing.bj]
     lo, hi = np.minimum(mi, mj), np.maximum(mi, mj)
     nm = len(scene.materials)
     key = lo.astype(np.int64) * nm + hi
     pairs, fid = np.unique(key, return_inverse=True)
-    ftab = np.zeros((len(pairs), 8))
+    ftab = np.zeros((len(pairs), FT_COLS))
     fstr = np.ones((packing.n_bonds, 3), np.float32)
     mi_, mj_ = mass[packing.bi], mass[packing.bj]
     fstr[:, 1] = 2.0 * np.sqrt(k_n * (mi_ * mj_ / (mi_ + mj_)) / St)
@@ -85,6 +94,10 @@ def bond_tables(scene, packing, mat_id, mass, k_n, St):
             ftab[r, 1:5] = fr.criterion.coefficients
         if fc is not None:
             ftab[r, 5:7] = fc.mu_static, fc.mu_kinetic
+            if fc.law == "rate-state":
+                ftab[r, FT_LAW] = fc.code
+                ftab[r, FT_A], ftab[r, FT_B], ftab[r, FT_DC], ftab[r, FT_V0] = fc.a, fc.b, fc.Dc, fc.V0
+                ftab[r, FT_MU0], ftab[r, FT_TH0] = fc.mu0, fc.theta0
         sel = fid == r
         if fr is not None and fr.weibull is not None:
             fstr[sel, 0] = fr.weibull.factors(int(sel.sum()))

@@ -81,6 +81,7 @@ from .state import (
     BR_NY,
     BR_SLIP,
     BR_T,
+    BR_THETA,
     BR_VAL,
     BS_R,
     BS_SIG,
@@ -95,6 +96,14 @@ from .state import (
     CT_APART,
     CT_SLIP,
     CT_STICK,
+    FT_A,
+    FT_B,
+    FT_DAMP,
+    FT_DC,
+    FT_IDT,
+    FT_LAW,
+    FT_MU0,
+    FT_V0,
     K_DTH,
     K_DUX,
     K_DUY,
@@ -300,6 +309,69 @@ def _coulomb(t_tr, sig, mus, muk, slipping, kt, t_old, st):
     return t_tr, 0.0, 0.0, False
 
 
+@njit
+def _rate_state(t_tr, p, kt, dt, th, a, b, dc, v0, mu0, slip_law):
+    """Rate-and-state friction on a touching pair (:class:`scene.fracture.RateStateFriction`):
+    normal pressure ``p`` > 0, tangential spring ``kt`` (stress per metre), trial tangential stress
+    ``t_tr`` (the pair law's, all of this step's tangential motion elastic), step ``dt``, state
+    ``th`` (s) at the start of the step. Returns (the tangential stress carried, the slip of this
+    step, the state at its end).
+
+    The slip rate V solves ``|t_tr| - kt V dt = p a asinh(V / (2 V0) exp(psi / a))``, psi = mu0 +
+    b ln(V0 th / Dc) (the law at the step's start state: implicit in V, so the direct effect
+    never destabilises the step): Newton's method on ln V inside a bracket that halves when a
+    step leaves it (both sides are monotone in V: one root); then the state is advanced exactly
+    for that constant rate, aging law ``th e^-r + dt (1 - e^-r) / r``, slip law ``ln th' = ln(Dc /
+    V) + ln(V th / Dc) e^-r`` (r = V dt / Dc). A separate call, not inlined: only rate-and-state
+    pairs reach it (Coulomb friction is :func:`_coulomb`)."""
+    T = abs(t_tr)
+    if not T > 0.0:  # (no tangential load: no slip; the aging law heals with time, the slip law not)
+        return 0.0, 0.0, th if slip_law else th + dt
+    psi = mu0 + b * math.log(v0 * th / dc)
+    q = psi / a - math.log(2.0 * v0)  # x = V exp(psi / a) / (2 V0) = exp(ln V + q)
+    kdt = kt * dt
+    pa = p * a
+    y_hi = math.log(T / kdt)  # (there the spring alone unloads T: the residual is negative)
+    y_lo = min(math.log(0.25 * T / kdt), math.log(0.25 * T / pa) - q)  # (the residual above T / 2)
+    u = T / pa  # the guess: friction alone carries T
+    y = (u - math.log(2.0) if u > 20.0 else math.log(math.sinh(u))) - q
+    if not y_lo < y < y_hi:
+        y = 0.5 * (y_lo + y_hi)
+    for _ in range(100):
+        z = y + q
+        if z > 20.0:  # asinh(x) = ln(2x) + O(x^-2)
+            fr = pa * (z + math.log(2.0))
+            dfr = pa
+        else:
+            x = math.exp(z)
+            fr = pa * math.asinh(x)
+            dfr = pa * x / math.sqrt(1.0 + x * x)
+        el = kdt * math.exp(y)
+        h = T - el - fr
+        if h > 0.0:
+            y_lo = y
+        else:
+            y_hi = y
+        dy = h / (el + dfr)
+        if abs(dy) <= 1e-14 * (1.0 + abs(y)) or abs(h) <= 1e-15 * T:
+            y += dy
+            break
+        y += dy
+        if not y_lo < y < y_hi:
+            y = 0.5 * (y_lo + y_hi)
+    V = math.exp(y)
+    dsl = V * dt
+    tc = T - kt * dsl
+    r = dsl / dc
+    if slip_law:
+        th_new = math.exp(math.log(dc) - y + (y + math.log(th / dc)) * math.exp(-r))
+    elif r > 1e-9:
+        th_new = th * math.exp(-r) - dt * math.expm1(-r) / r
+    else:
+        th_new = th * (1.0 - r) + dt * (1.0 - 0.5 * r)
+    return (tc if t_tr > 0.0 else -tc), dsl, th_new
+
+
 def _breaks_py(b, s, i, j, pr, tabs, tnow):
     """Whether linked pair b breaks now, on the criterion of its pair stress tensor (23) (see
     :func:`_contact`; ``pr`` = (qi, qj, ex, ey, s_new, t_new, k_n, k_t, st), ``tabs`` = (fid,
@@ -347,14 +419,22 @@ def _touch(b, stt, broke, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, b
     f = fid[b]
     sc = min(s_new, 0.0)
     tc = 0.0
-    if sc < 0.0 and ftab[f, 7] > 0.0 and not broke:  # contact damping of the normal motion
-        sd = ftab[f, 7] * fstr[b, 1] * dr
+    if sc < 0.0 and ftab[f, FT_DAMP] > 0.0 and not broke:  # contact damping of the normal motion
+        sd = ftab[f, FT_DAMP] * fstr[b, 1] * dr
         sc = min(sc + sd, 0.0)
         brk[b, BR_DAMP] += st * (sc - min(s_new, 0.0)) * dr
     if sc == 0.0:
         status[b] = SEPARATED
     else:
-        tc, dsl, dfr, slips = _coulomb(t_new, sc, ftab[f, 5], ftab[f, 6], stt == SLIP, k_t, t_old, st)
+        law = ftab[f, FT_LAW]
+        if law > 0.0:  # rate-and-state friction (its state in brk, theta)
+            tc, dsl, thn = _rate_state(t_new, -sc, k_t, 1.0 / ftab[f, FT_IDT], brk[b, BR_THETA], ftab[f, FT_A],
+                                       ftab[f, FT_B], ftab[f, FT_DC], ftab[f, FT_V0], ftab[f, FT_MU0], law > 1.5)
+            brk[b, BR_THETA] = thn
+            dfr = st * 0.5 * (t_old + tc) * (dsl if tc > 0.0 else -dsl)
+            slips = dsl > 0.0
+        else:
+            tc, dsl, dfr, slips = _coulomb(t_new, sc, ftab[f, 5], ftab[f, 6], stt == SLIP, k_t, t_old, st)
         if slips:
             brk[b, BR_SLIP] += dsl
             if not broke:  # (a break's step: the released energy counts it)

@@ -30,6 +30,7 @@ from scene import SceneError
 from .boundary import build_boundary
 from .fracture import bond_tables
 from .packing import Packing
+from .state import FT_COLS
 from .surface import build_surface, volumetric_amplification
 
 # bcon[b]: 1/(q_i hG_i + q_j hG_j), q_i cG_i, q_j cG_j, q_i, q_j, S_t
@@ -118,8 +119,9 @@ class Model:
     fstr: np.ndarray = None   # (B, 3) float32 strength factor fs (Weibull scatter; 1 without), the pair's
                               # critical-damping factor 2 sqrt(k_n m* / S_t) (kg/(s m^2)) of its contact and
                               # the skip bound fs / L (dem.fracture.bound_factor; inf: never breaks)
-    ftab: np.ndarray = None   # (F, 8) [criterion code (-1: never breaks), 4 kernel coefficients, mu_s, mu_k,
-                              # contact damping / dt (set by the Simulation before each call)]
+    ftab: np.ndarray = None   # (F, 16) [criterion code (-1: never breaks), 4 kernel coefficients, mu_s, mu_k,
+                              # contact damping / dt (set by the Simulation before each call), the friction
+                              # law and its rate-and-state parameters: columns dem.state.FT_*]
     status0: np.ndarray = None  # (B,) int8 initial pair state (LINKED, or SEPARATED on unlinked interfaces)
     topo: Topology = field(default=None, repr=False)     # the kernels' bundles (built in __post_init__)
     elem: Elements = field(default=None, repr=False)
@@ -129,7 +131,7 @@ class Model:
         p = self.packing
         if self.fid is None:  # (no fracture: empty tables)
             self.fid, self.fstr = np.zeros(0, np.int32), np.zeros((0, 3), np.float32)
-            self.ftab, self.status0 = np.zeros((0, 8)), np.zeros(0, np.int8)
+            self.ftab, self.status0 = np.zeros((0, FT_COLS)), np.zeros(0, np.int8)
         self.topo = Topology(p.bi, p.bj, self.sh, self.bcon, self.adj_ptr, self.adj_b, self.adj_nb, self.adj_f,
                              self.adj_o, self.bond_ptr, self.adj_mid, self.adj_t, self.fid, self.fstr, self.ftab)
         sf = self.surface

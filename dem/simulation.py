@@ -24,7 +24,7 @@ from .boundary import build_boundary
 from .model import build_model
 from .packing import make_packing
 from .progress import Progress
-from .state import CA_TRAVEL, OUT_COLS, OUT_WDAMP, OUT_WEXT, State
+from .state import CA_TRAVEL, FT_DAMP, FT_IDT, OUT_COLS, OUT_WDAMP, OUT_WEXT, State
 
 #: ``kernel="auto"`` steps scenes of fewer elements with the one-thread kernel whatever the thread
 #: count: there the parallel passes' thread launches (three or four per step) cost more than the
@@ -165,8 +165,9 @@ class Simulation:
             return 0
         m, s = self.model, self.state
         self._good = good = s.copy_into(self._good)  # (into the buffer of the last call: no allocation)
-        if self.contacts:  # contact damping per step (the kernels read zeta / dt; dt may change)
-            m.ftab[:, 7] = self.scene.dem.contact_damping / self.dt
+        if self.contacts:  # contact damping per step (the kernels read zeta / dt, rate-and-state friction
+            m.ftab[:, FT_DAMP] = self.scene.dem.contact_damping / self.dt  # 1 / dt; dt may change)
+            m.ftab[:, FT_IDT] = 1.0 / self.dt
         if self.broad is not None:
             ct = self.broad.rebuild() if s.cacc[CA_TRAVEL] > self.broad.skin / 2 else self.broad.refresh()
         else:

@@ -7,7 +7,7 @@ module-level constants below (numba freezes globals, so they cost nothing in com
 
 Fracture (:mod:`dem.fracture`) adds to :class:`BondState` the pair state of each bond
 (``status``, (B,) int8: linked / unlinked in contact, sticking or slipping / unlinked apart, the
-codes ``LINKED``, ``STICK``, ``SLIP``, ``SEPARATED``) and its break record ``brk`` (B, 9); both
+codes ``LINKED``, ``STICK``, ``SLIP``, ``SEPARATED``) and its break record ``brk`` (B, 10); both
 are empty in scenes without fracture. Contacts between elements that were never bonded (the broad
 phase of ``dem.contacts = "all"``, :mod:`dem.contacts`) keep their pairs ``cpair``, their state
 ``cst`` (columns ``CS_*``) and the accumulators ``cacc`` (``CA_*``) here, so that checkpoints carry
@@ -39,9 +39,16 @@ LINKED, STICK, SLIP, SEPARATED = 0, 1, 2, 3
 # brk[b]: time of breaking (-1: never broke), mode (dem.fracture.MODES), criterion value at
 # breaking, elastic energy released at breaking (J), friction dissipation (J), accumulated slip
 # (m), the normal of the contact face of an unlinked pair (from i to j), the dissipation of the
-# contact's normal damping (J)
-BR_T, BR_MODE, BR_VAL, BR_E, BR_FRIC, BR_SLIP, BR_NX, BR_NY, BR_DAMP = range(9)
-BR_COLS = 9
+# contact's normal damping (J), the rate-and-state friction state theta (s; scene.fracture.
+# RateStateFriction, from its theta0; unused by Coulomb friction)
+BR_T, BR_MODE, BR_VAL, BR_E, BR_FRIC, BR_SLIP, BR_NX, BR_NY, BR_DAMP, BR_THETA = range(10)
+BR_COLS = 10
+# ftab[f] (dem.model.Model.ftab, one row per pair of materials, dem.fracture.bond_tables): the
+# criterion code and its four coefficients, mu_s, mu_k, contact damping / dt, then the friction
+# law (scene.fracture.FRICTION_*: 0 Coulomb, 1 rate-and-state aging, 2 slip law) and its a, b,
+# Dc (m), V0 (m/s), mu0, 1 / dt (1/s; set per call, like the damping column), theta0 (s)
+FT_DAMP, FT_LAW, FT_A, FT_B, FT_DC, FT_V0, FT_MU0, FT_IDT, FT_TH0 = range(7, 16)
+FT_COLS = 16
 # cst[c] of a contact between elements never bonded (dem.contacts): the normal and tangential stress
 # it carried last step (Pa), its state (CT_APART, CT_STICK, CT_SLIP)
 CS_SIG, CS_TAU, CS_CODE = 0, 1, 2
@@ -82,7 +89,7 @@ class State:
     szz_pl: np.ndarray = None   # (N,) returned sigma_zz of the last yielding step, Pa
     E_free: np.ndarray = None   # (3,) servo strain of the periodic cell's stress-free components
     status: np.ndarray = None   # (B,) int8 pair state (fracture only, else empty): LINKED .. SEPARATED
-    brk: np.ndarray = None      # (B, 9) break record, contact normal (fracture only, else empty): BR_*
+    brk: np.ndarray = None      # (B, 10) break record, contact normal, friction state (fracture only): BR_*
     cpair: np.ndarray = None    # (C, 2) int64 contacts between elements never bonded (dem.contacts, else empty)
     cst: np.ndarray = None      # (C, 3) their state: CS_*
     cacc: np.ndarray = None     # (4,) their dissipation, slip and the travel since the list was built: CA_*
@@ -121,6 +128,7 @@ class State:
         brk[:, BR_T] = -1.0
         if len(status):  # (pairs that start unlinked touch across the face normal to their bond)
             brk[:, BR_NX:BR_NY + 1] = bf[:, 0:2]
+            brk[:, BR_THETA] = model.ftab[model.fid, FT_TH0]
         return cls(kin, z(n, 4), z(n, 4), z(n, 2), z(n), z(n), bst, bf, model.L0.copy(),
                    z(n), np.ones(n), z(n), z(n), z(n), z(3), status, brk)
 
@@ -192,6 +200,9 @@ class State:
                     continue  # (a checkpoint without fracture or broad phase: the defaults)
                 val = z[f.name]
                 kw[f.name] = val.copy() if val.ndim else val[()].item()
+        brk = kw.get("brk")
+        if brk is not None and brk.ndim == 2 and brk.shape[1] < BR_COLS:  # (written before a column was
+            kw["brk"] = np.hstack([brk, np.zeros((brk.shape[0], BR_COLS - brk.shape[1]))])  # added: zeros)
         return cls(**kw), meta
 
 

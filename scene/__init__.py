@@ -11,6 +11,7 @@ from .fracture import (
                        Friction,
                        Interface,
                        MohrCoulomb,
+                       RateStateFriction,
                        Weibull,
                        make_fracture,
                        make_friction,
@@ -49,6 +50,6 @@ __all__ = [
     "Hardening", "LinearHardening", "Material", "PowerHardening", "TableHardening", "VoceHardening",
     "make_hardening", "material", "Scene", "load_scene", "scene_from_dict", "DemSettings",
     "FemSettings", "Physics", "CRIT_HMH", "CRIT_DP", "CRIT_MC", "Criterion", "HMH", "DruckerPrager",
-    "MohrCoulomb", "Weibull", "Fracture", "Friction", "Interface", "make_fracture", "make_friction",
-    "make_interface",
+    "MohrCoulomb", "Weibull", "Fracture", "Friction", "RateStateFriction", "Interface", "make_fracture",
+    "make_friction", "make_interface",
 ]

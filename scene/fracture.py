@@ -22,6 +22,8 @@ Scene-file form, per material or interface::
     fracture = {criterion = "hmh", sigma_c = 5e6, fracture_energy = 20.0}   # sigma_c per bond from
                                                                            # G_c (J/m^2): Fracture
     friction = 0.5          # or {law = "coulomb", mu_static = 0.5, mu_kinetic = 0.4}
+    friction = {law = "rate-state", mu0 = 0.6, a = 0.01, b = 0.015, Dc = 1e-5, V0 = 1e-6,
+                evolution = "aging", theta0 = 10.0}                       # RateStateFriction
 """
 from __future__ import annotations
 
@@ -34,7 +36,7 @@ from .errors import SceneError, _fmt, check_choice, check_int, check_number
 
 # Codes shared with compiled kernels.
 CRIT_HMH, CRIT_DP, CRIT_MC = 0, 1, 2
-FRICTION_COULOMB = 0
+FRICTION_COULOMB, FRICTION_RS_AGING, FRICTION_RS_SLIP = 0, 1, 2
 
 PATHS = ("tension", "compression", "shear")
 SQRT3 = math.sqrt(3.0)
@@ -454,16 +456,94 @@ class Friction:
         return f"Coulomb friction, mu_static {self.mu_static:.4g}, mu_kinetic {self.mu_kinetic:.4g}"
 
 
-def make_friction(spec, path: str) -> Friction:
+@dataclass(frozen=True)
+class RateStateFriction:
+    """Dieterich-Ruina rate-and-state friction of contacts (unlinked pairs): the tangential stress
+    of a slipping pair is ``mu |sigma|`` with
+
+        mu = a asinh(V / (2 V0) exp((mu0 + b ln(V0 theta / Dc)) / a))
+
+    (V: the pair's slip rate, m/s; theta: its state, s), the regularised form of
+    ``mu0 + a ln(V / V0) + b ln(V0 theta / Dc)`` (Rice and Ben-Zion 1996; Lapusta et al. 2000):
+    the two agree within ``exp(-2 mu / a)`` relative (below 1e-50 at mu = 0.6, a = 0.01), and mu
+    goes to 0 linearly as V does, so a pair under a tangential load creeps instead of sticking
+    (at a rate ``2 V0 exp(-psi / a) sinh(mu / a)``, psi the bracket above: astronomically slow
+    below the steady-state friction). The state evolves by the aging law
+    ``dtheta/dt = 1 - V theta / Dc`` or the slip law ``dtheta/dt = -(V theta / Dc) ln(V theta / Dc)``
+    (``evolution``), integrated exactly over each step at that step's slip rate; ``theta0`` is the
+    state pairs start with (default ``Dc / V0``: steady sliding at V0). ``mu_static`` and
+    ``mu_kinetic`` read mu0 (the rule that picks the weaker friction of two materials compares
+    them). Units: a, b, mu0 dimensionless; Dc in m; V0 in m/s; theta0 in s."""
+
+    mu0: float
+    a: float
+    b: float
+    Dc: float
+    V0: float
+    evolution: str = "aging"
+    theta0: float | None = None
+    law: str = "rate-state"
+
+    def __post_init__(self):
+        vals = self.check_values({k: getattr(self, k) for k in ("mu0", "a", "b", "Dc", "V0", "evolution", "theta0")
+                                  if getattr(self, k) is not None}, "friction")
+        object.__setattr__(self, "theta0", vals["theta0"])
+
+    @staticmethod
+    def check_values(vals, path):
+        out = {"mu0": check_number(vals.get("mu0"), f"{path}.mu0", lo=0.0, allowed="mu0 > 0"),
+               "a": check_number(vals.get("a"), f"{path}.a", lo=0.0,
+                                 allowed="a > 0 (the direct effect; the regularised law needs it positive)"),
+               "b": check_number(vals.get("b"), f"{path}.b", lo=0.0, lo_open=False, allowed="b >= 0"),
+               "Dc": check_number(vals.get("Dc"), f"{path}.Dc", lo=0.0, allowed="Dc > 0 (m)"),
+               "V0": check_number(vals.get("V0"), f"{path}.V0", lo=0.0, allowed="V0 > 0 (m/s)"),
+               "evolution": check_choice(vals.get("evolution", "aging"), f"{path}.evolution", {"aging", "slip"})}
+        th = vals.get("theta0")
+        out["theta0"] = out["Dc"] / out["V0"] if th is None else check_number(th, f"{path}.theta0", lo=0.0,
+                                                                              allowed="theta0 > 0 (s)")
+        return out
+
+    @property
+    def code(self) -> int:
+        return FRICTION_RS_AGING if self.evolution == "aging" else FRICTION_RS_SLIP
+
+    @property
+    def mu_static(self) -> float:
+        return self.mu0
+
+    @property
+    def mu_kinetic(self) -> float:
+        return self.mu0
+
+    def steady_mu(self, V):
+        """The steady-state friction coefficient at slip rate V (theta = Dc / V), regularised form."""
+        V = np.asarray(V, dtype=float)
+        return self.a * np.arcsinh(V / (2.0 * self.V0) * np.exp((self.mu0 + self.b * np.log(self.V0 / V)) / self.a))
+
+    def describe(self) -> str:
+        return (f"rate-and-state friction ({self.evolution} law), mu0 {self.mu0:.4g}, a {self.a:.4g}, "
+                f"b {self.b:.4g}, Dc {self.Dc:.4g} m, V0 {self.V0:.4g} m/s, theta0 {self.theta0:.4g} s")
+
+
+def make_friction(spec, path: str) -> Friction | RateStateFriction:
     """Build a :class:`Friction` from ``0.5`` (mu_static = mu_kinetic = 0.5) or
-    ``{law = "coulomb", mu_static = 0.5, mu_kinetic = 0.4}`` (mu_kinetic defaults to mu_static).
+    ``{law = "coulomb", mu_static = 0.5, mu_kinetic = 0.4}`` (mu_kinetic defaults to mu_static),
+    or a :class:`RateStateFriction` from ``{law = "rate-state", mu0 = ..., a = ..., b = ..., Dc = ...,
+    V0 = ...}`` (optional ``evolution``, ``theta0``).
     A plain number's errors name ``path``; a table's name ``path.key``."""
-    if isinstance(spec, Friction):
+    if isinstance(spec, (Friction, RateStateFriction)):
         return spec
     if isinstance(spec, (int, float)) and not isinstance(spec, bool):
         mu = check_number(spec, path, lo=0.0, lo_open=False)
         return Friction("coulomb", mu, mu)
-    spec = _table(spec, path, '(a number mu, or {law = "coulomb", mu_static = ..., mu_kinetic = ...})')
+    spec = _table(spec, path, '(a number mu, or {law = "coulomb", mu_static = ..., mu_kinetic = ...}, or '
+                  '{law = "rate-state", mu0 = ..., a = ..., b = ..., Dc = ..., V0 = ...})')
+    if check_choice(spec.get("law", "coulomb"), f"{path}.law", ("coulomb", "rate-state")) == "rate-state":
+        _no_unknown(spec, {"law", "mu0", "a", "b", "Dc", "V0", "evolution", "theta0"}, path)
+        for key in ("mu0", "a", "b", "Dc", "V0"):
+            if key not in spec:
+                raise SceneError(f"required for law = \"rate-state\": {key}", f"{path}.{key}")
+        return RateStateFriction(**RateStateFriction.check_values(spec, path))
     _no_unknown(spec, {"law", "mu_static", "mu_kinetic"}, path)
     if "mu_static" not in spec:
         raise SceneError("required: the static friction coefficient (>= 0)", f"{path}.mu_static")

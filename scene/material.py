@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SceneError, check_number
-from .fracture import Fracture, Friction, make_fracture, make_friction
+from .fracture import Fracture, Friction, RateStateFriction, make_fracture, make_friction
 
 # Codes shared with compiled kernels.
 HARDENING_LINEAR, HARDENING_POWER, HARDENING_VOCE, HARDENING_TABLE = 0, 1, 2, 3
@@ -190,7 +190,7 @@ class Material:
     yield_stress: float | None = None
     hardening: Hardening | None = None
     fracture: Fracture | None = None    # bond breaking law (scene.fracture); None: never breaks
-    friction: Friction | None = None    # Coulomb friction of its contacts; None: none given
+    friction: Friction | RateStateFriction | None = None  # friction of its contacts; None: none given
 
     @property
     def G(self) -> float:

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SceneError, check_point
-from .fracture import Fracture, Friction, Interface, make_interface, weaker
+from .fracture import Fracture, Friction, Interface, RateStateFriction, make_interface, weaker
 from .geometry import Region, Shape, make_shape
 from .loading import LoadingProgramme, make_bc
 from .material import material
@@ -75,11 +75,28 @@ class Scene:
                 raise SceneError(f"region {reg.name!r} extends outside the domain", f"regions[{k}]")
         self._check_interfaces(names)
         self._check_cracks()
+        self._check_rate_state()
         if self.physics.fracture and not self.can_break and self.dem.contacts == "bonds":
             raise SceneError("fracture is on but nothing can break or touch: no material and no interface "
                              "has a fracture criterion, no interface is unlinked and dem.contacts = \"bonds\"; give a "
                              "material 'fracture' table (or an [[interfaces]] entry), or set physics.fracture = false",
                              "physics.fracture")
+
+    def _check_rate_state(self):
+        """Rate-and-state friction keeps a state per pair: the pairs that were bonded (unlinked
+        ones, dem.fracture) have it; the broad phase's contacts (dem.contacts = "all" or
+        "granular") do not yet."""
+        if self.dem.contacts == "bonds":
+            return
+        where = [f"materials[{k}].friction" for k, m in enumerate(self.materials)
+                 if isinstance(m.friction, RateStateFriction)]
+        where += [f"interfaces[{k}].friction" for k, i in enumerate(self.interfaces)
+                  if isinstance(i.friction, RateStateFriction)]
+        if where:
+            raise SceneError(f"rate-and-state friction ({where[0]}) is for pairs bonded at the start (their "
+                             f"state is kept per bond); dem.contacts = {self.dem.contacts!r} adds contacts "
+                             "between elements never bonded, which take Coulomb friction only: set "
+                             "dem.contacts = \"bonds\" or use law = \"coulomb\"", "dem.contacts")
 
     def _check_cracks(self):
         object.__setattr__(self, "cracks", tuple(self.cracks))
@@ -176,7 +193,7 @@ class Scene:
             return itf.fracture
         return weaker(a.fracture, b.fracture)
 
-    def pair_friction(self, mi: int, mj: int) -> Friction | None:
+    def pair_friction(self, mi: int, mj: int) -> Friction | RateStateFriction | None:
         """The friction law of a contact between materials ``mi`` and ``mj``: the interface entry's if
         it has one; the material's for ``mi == mj``; else the one with the smaller mu_static (the one
         given, if only one material has friction). None: neither has one."""

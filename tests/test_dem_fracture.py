@@ -152,14 +152,13 @@ def slid():
     return incline_run(35.0)
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the sliding block's contacts chatter and separate (all 21 apart at "
-                   "times, 19 at the end: normal stress noise +-10 kPa against a 0.5 kPa preload, the rotations "
-                   "ringing at +-0.4 rad/s; mu_s = mu_k gives the same), acceleration 20 % above g (sin - "
-                   "mu_k cos), friction dissipation 0.80 x mu_k N slip (contacts apart part of the time); contact "
-                   "damping 0.05 / 0.2 / 0.5 gave 9.0 / 1.02 / 1.8 % and still chattered (0.1 / 0.2 / 0.3: 5.5 / 0.6 / "
-                   "0.7 %, at dt_safety 0.4 1.0 / 2.6 / 9.4 %, over 4 ms 8.8 / 6.5 / 12.9 %: not robust). Cause: the "
-                   "square lattice's gear mode (the bottom row's rotations alternate +-7.8e-4 rad); rotations locked "
-                   "(an experiment) give 0.05 %; dem.surface = closed stops the mode but blows up undamped")
+@pytest.mark.xfail(strict=True, reason="measured: the undamped elastic block with Coulomb friction is unstable "
+                   "while it slides: the interface row's sigma_yy spread grows past the weight's pressure and the "
+                   "pairs come apart (all 21 at times), at the same time at dt, dt/2, dt/4 and at d = 8, 4, 2 mm, "
+                   "later at smaller mu, never without friction (benchmarks/incline_study.py, "
+                   "tests/test_incline_study.py); the friction dissipation is 0.80 x mu_k N slip (the rest feeds "
+                   "the vibration, at every dt); the acceleration is 21 % above g (sin - mu_k cos), an excess that "
+                   "halves with dt (first order: mu 0.4 +14.1 / +7.4 / +3.5 %)")
 def test_block_on_an_incline_slides_at_the_closed_form_acceleration(slid):
     """Acceptance 5 (slide): tan(35 deg) > mu_s: a = g (sin - mu_k cos) within 1 %, the friction
     dissipation mu_k N times the slip within 1 %."""
