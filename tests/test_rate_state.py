@@ -160,3 +160,28 @@ def test_velocity_step_checks_can_fail(stepped):
     assert abs(velocity_step_metrics(bad_a)["direct_effect_err"]) > 0.01
     bad_b = dict(stepped, p=dict(stepped["p"], b=0.75 * stepped["p"]["b"]))
     assert abs(velocity_step_metrics(bad_b)["steady_change_err"]) > 0.01
+
+
+def test_rate_state_energy_account_closes():
+    """The velocity-step block's energy account (advance(track_work=True)): while it slides (from
+    10 ms to the end, 24 ms: V1 then V2), the work of the drive and gravity equals friction plus
+    the change of the stored energy and the damping within 0.1 % (measured: friction 9.08 J of
+    9.08 J between 10 and 18 ms), and the residual moves by less than 1e-4 of that work (measured
+    -0.0105 J in all, set where the pairs first touch, under the first 2 ms; the same with
+    Coulomb friction)."""
+    from benchmarks.cases_friction import rate_state_scene
+    from dem.simulation import Simulation
+
+    sc, _ = rate_state_scene(0.02, 0.004)
+    sim = Simulation(sc)
+    marks = {}
+    while sim.state.t < 0.024 - 0.5 * sim.dt:
+        sim.advance(2000, track_work=True)
+        if "a" not in marks and sim.state.t >= 0.010:
+            marks["a"] = sim.energy_balance()
+    b, a = sim.energy_balance(), marks["a"]
+    d = {k: b[k] - a[k] for k in ("external", "friction", "stored", "damping", "kinetic", "residual")}
+    assert d["external"] > 10.0
+    assert abs(d["friction"] + d["stored"] + d["damping"] + d["kinetic"] - d["external"]) <= 1e-3 * d["external"]
+    assert abs(d["residual"]) <= 1e-4 * d["external"]
+    assert d["friction"] >= 0.95 * d["external"]
