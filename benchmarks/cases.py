@@ -519,7 +519,8 @@ from . import cases_plastic  # noqa: E402, F401  (registers the plastic cases af
 from . import cases_fracture  # noqa: E402, F401  (and the fracture and contact cases after those)
 from . import cases_brazilian  # noqa: E402, F401  (the Brazilian disc)
 from . import cases_energy  # noqa: E402, F401  (the fragmenting disc's energy account)
-from . import cases_friction  # noqa: E402, F401  (rate-and-state friction last)
+from . import cases_friction  # noqa: E402, F401  (rate-and-state friction)
+from . import cases_bonding  # noqa: E402, F401  (bonding of contacts last)
 # isort: on
 
 if __name__ == "__main__":   # python -m benchmarks.cases NAME [--full|--tiny]

@@ -318,9 +318,11 @@ def cmd_check(a) -> int:
             txt += f"; fracture: {m.fracture.describe()}"
         if m.friction is not None:
             txt += f"; {m.friction.describe()}"
+        if m.bonding is not None:
+            txt += f"; {m.bonding.describe()}"
         rows.append((f"material[{k}]", txt))
     for k, itf in enumerate(scene.interfaces):
-        parts = [itf.state] + [x.describe() for x in (itf.fracture, itf.friction) if x is not None]
+        parts = [itf.state] + [x.describe() for x in (itf.fracture, itf.friction, itf.bonding) if x is not None]
         rows.append((f"interface[{k}]", f"{itf.materials[0]} - {itf.materials[1]}: {'; '.join(parts)}"))
     for k, r in enumerate(scene.regions):
         rows.append((f"region[{k}]", f"{r.name}: {r.shape.kind} of {r.material}"))

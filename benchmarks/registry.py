@@ -268,7 +268,8 @@ class Case:
 #: the case modules in the suite's order: :data:`CASES` lists their cases in it (and each module's
 #: in its registration order) whichever module was imported first
 MODULE_ORDER = ("benchmarks.cases", "benchmarks.cases_plastic", "benchmarks.cases_fracture",
-                "benchmarks.cases_brazilian", "benchmarks.cases_energy", "benchmarks.cases_friction")
+                "benchmarks.cases_brazilian", "benchmarks.cases_energy", "benchmarks.cases_friction",
+                "benchmarks.cases_bonding")
 
 
 def _rank(case):

@@ -37,12 +37,16 @@ import math
 import numpy as np
 
 from .state import (
+    BR_BVAL,
     BR_DAMP,
     BR_E,
+    BR_EB,
     BR_FRIC,
     BR_MODE,
+    BR_NB,
     BR_SLIP,
     BR_T,
+    BR_TB,
     BR_VAL,
     CA_DAMP,
     CA_FRIC,
@@ -52,6 +56,10 @@ from .state import (
     CS_TAU,
     FT_A,
     FT_B,
+    FT_BMIN,
+    FT_BOND,
+    FT_BSTART,
+    FT_BTH,
     FT_COLS,
     FT_DC,
     FT_LAW,
@@ -72,9 +80,10 @@ def bond_tables(scene, packing, mat_id, mass, k_n, St):
     damping (``k_n`` the pair's stiffness, Pa/m, m* the reduced mass, S_t the face area) and fs / L
     (:func:`bound_factor`; inf where the pair never breaks), all float32; the
     rows [criterion code (-1: the pair never breaks), its four parameters, mu_s, mu_k, contact
-    damping / dt (0 here), the friction law and its rate-and-state parameters (columns
-    ``dem.state.FT_*``; 1 / dt 0 here)] and the initial pair states (``SEPARATED`` across an interface
-    that starts unlinked: such pairs touch when the pair law puts them in compression)."""
+    damping / dt (0 here), the friction law and its rate-and-state parameters, the bonding
+    criterion, its threshold, sigma_min and start (columns ``dem.state.FT_*``; 1 / dt 0 here)]
+    and the initial pair states (``SEPARATED`` across an interface that starts unlinked: such
+    pairs touch when the pair law puts them in compression)."""
     mi, mj = mat_id[packing.bi], mat_id[packing.bj]
     lo, hi = np.minimum(mi, mj), np.maximum(mi, mj)
     nm = len(scene.materials)
@@ -98,6 +107,10 @@ def bond_tables(scene, packing, mat_id, mass, k_n, St):
                 ftab[r, FT_LAW] = fc.code
                 ftab[r, FT_A], ftab[r, FT_B], ftab[r, FT_DC], ftab[r, FT_V0] = fc.a, fc.b, fc.Dc, fc.V0
                 ftab[r, FT_MU0], ftab[r, FT_TH0] = fc.mu0, fc.theta0
+        bd = scene.pair_bonding(a, b)
+        if bd is not None:
+            ftab[r, FT_BOND], ftab[r, FT_BTH], ftab[r, FT_BMIN] = bd.code, bd.threshold, bd.sigma_min
+            ftab[r, FT_BSTART] = 1.0 if bd.start == "stress-free" else 0.0
         sel = fid == r
         if fr is not None and fr.weibull is not None:
             fstr[sel, 0] = fr.weibull.factors(int(sel.sum()))
@@ -254,14 +267,37 @@ def touching(sim) -> dict:
 def energies(sim) -> dict:
     """Fracture energy released, friction and contact damping dissipated so far (J), and the
     accumulated slip (m) of all unlinked pairs and of the contacts between elements never bonded
-    (``dem.contacts = "all"``; ``contact_elastic``: the elastic energy those contacts store now)."""
+    (``dem.contacts = "all"``; ``contact_elastic``: the elastic energy those contacts store now);
+    ``bonding``: the elastic energy released where pairs bonded stress-free (J, :mod:`scene.bonding`)."""
     if not sim.contacts:
-        return dict(fracture=0.0, friction=0.0, contact_damping=0.0, slip=0.0, contact_elastic=0.0)
+        return dict(fracture=0.0, friction=0.0, contact_damping=0.0, slip=0.0, contact_elastic=0.0, bonding=0.0)
     brk, ca = sim.state.brk, sim.state.cacc
     return dict(fracture=float(brk[:, BR_E].sum()), friction=float(brk[:, BR_FRIC].sum() + ca[CA_FRIC]),
                 contact_damping=float(brk[:, BR_DAMP].sum() + ca[CA_DAMP]),
                 slip=float(brk[:, BR_SLIP].sum() + ca[CA_SLIP]),
-                contact_elastic=sim.broad.energy() if getattr(sim, "broad", None) is not None else 0.0)
+                contact_elastic=sim.broad.energy() if getattr(sim, "broad", None) is not None else 0.0,
+                bonding=float(brk[:, BR_EB].sum()))
+
+
+def bondings(sim) -> dict:
+    """The pairs that bonded again (:mod:`scene.bonding`), in order of their last bonding: arrays
+    ``bond``, ``time`` (s, the last bonding), ``count`` (how many times it bonded), ``x``, ``y`` (the
+    contact point now, m), ``state`` (its pair state now: 0 linked; a pair that broke again is
+    unlinked), ``value`` (the criterion's value when it last bonded: the compressive stress, Pa,
+    the pair strain, or the friction work, J/m^2) and ``energy`` (J, released by stress-free
+    bonding)."""
+    s, p = sim.state, sim.packing
+    if not sim.contacts:
+        return {k: np.zeros(0) for k in ("bond", "time", "count", "x", "y", "state", "value", "energy")}
+    b = np.flatnonzero(s.brk[:, BR_NB] > 0.0)
+    b = b[np.argsort(s.brk[b, BR_TB], kind="stable")]
+    x = s.kin[:, :2]
+    i, j = p.bi[b], p.bj[b]
+    w = (p.qi[b] / (p.qi[b] + p.qj[b]))[:, None]
+    dx = s.bf[b, 0:2] * s.bst[b, 0:1] if sim.model.periodic else x[j] - x[i]
+    c = x[i] + dx * w
+    return dict(bond=b, time=s.brk[b, BR_TB], count=s.brk[b, BR_NB].astype(int), x=c[:, 0], y=c[:, 1],
+                state=s.status[b].astype(int), value=s.brk[b, BR_BVAL], energy=s.brk[b, BR_EB])
 
 
 def damage(sim) -> np.ndarray:

@@ -73,16 +73,22 @@ from .state import (
     BF_FY,
     BF_NX,
     BF_NY,
+    BR_BVAL,
     BR_DAMP,
     BR_E,
+    BR_EB,
+    BR_EPS,
     BR_FRIC,
     BR_MODE,
+    BR_NB,
     BR_NX,
     BR_NY,
     BR_SLIP,
     BR_T,
+    BR_TB,
     BR_THETA,
     BR_VAL,
+    BR_WB,
     BS_R,
     BS_SIG,
     BS_TAU,
@@ -98,6 +104,10 @@ from .state import (
     CT_STICK,
     FT_A,
     FT_B,
+    FT_BMIN,
+    FT_BOND,
+    FT_BSTART,
+    FT_BTH,
     FT_DAMP,
     FT_DC,
     FT_IDT,
@@ -413,10 +423,13 @@ _breaks_inline = njit(inline="always")(_breaks_py)
 
 
 @njit(inline="always")
-def _touch(b, stt, broke, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, dr, t_old):
+def _touch(b, stt, broke, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, dr, t_old, rinv, tnow):
     """The contact law of unlinked pair b (state ``stt``; ``broke``: it broke this step) on the
-    pair law's (``s_new``, ``t_new``): returns the (sigma, tau) it carries (:func:`_contact`)."""
+    pair law's (``s_new``, ``t_new``): returns the (sigma, tau) it carries (:func:`_contact`).
+    Where the pair has a bonding criterion (``ftab[f, FT_BOND]``), :func:`_bond_test` then decides
+    whether it is linked again (``rinv``: 1 / the distance of the centres, ``tnow``: the time)."""
     f = fid[b]
+    dfr = 0.0
     sc = min(s_new, 0.0)
     tc = 0.0
     if sc < 0.0 and ftab[f, FT_DAMP] > 0.0 and not broke:  # contact damping of the normal motion
@@ -444,12 +457,55 @@ def _touch(b, stt, broke, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, b
             status[b] = STICK
     if broke:  # (_breaks wrote the elastic energy before the break)
         brk[b, BR_E] = brk[b, BR_E] - st * (sc * sc / k_n + tc * tc / k_t) * 0.5
+    elif ftab[f, FT_BOND] > 0.0:
+        _bond_test(b, f, sc, tc, dr * rinv, dfr, k_n, k_t, st, status, ftab, brk, tnow)
     return sc, tc
+
+
+@njit
+def _bond_test(b, f, sc, tc, deps, dfr, k_n, k_t, st, status, ftab, brk, tnow):
+    """The bonding criterion (:mod:`scene.bonding`) of unlinked pair b (row ``f`` of ``ftab``) after
+    its contact law gave (``sc``, ``tc``) this step: updates its pair strain (``deps`` = dr / r of
+    this step, summed while it touches, reset apart) and its friction work per face area (``dfr``,
+    J, this step's friction dissipation, counted while it is compressed by at least
+    ``ftab[f, FT_BMIN]``), and links the pair (``status[b] = LINKED``) where the criterion is met:
+    compressive stress ``-sc > threshold`` (force), pair strain ``-eps > threshold`` (strain),
+    work ``>= threshold`` (friction work). A bonding is recorded (time, count; the elastic energy
+    ``S (sc^2 / k_n + tc^2 / k_t) / 2`` released where the new bond starts stress-free) and the
+    pair's strain and work restart; the caller (:func:`_pair`) sets the new bond's stresses. A
+    separate call, not inlined: only pairs with a bonding criterion reach it."""
+    if not sc < 0.0:  # (apart: no bonding; the approach restarts when it touches again)
+        brk[b, BR_EPS] = 0.0
+        return
+    brk[b, BR_EPS] += deps
+    if -sc >= ftab[f, FT_BMIN]:
+        brk[b, BR_WB] += dfr / st
+    code = ftab[f, FT_BOND]
+    th = ftab[f, FT_BTH]
+    if code < 1.5:
+        val = -sc
+        met = val > th
+    elif code < 2.5:
+        val = -brk[b, BR_EPS]
+        met = val > th
+    else:
+        val = brk[b, BR_WB]
+        met = val >= th
+    if not met:
+        return
+    status[b] = LINKED
+    brk[b, BR_BVAL] = val
+    brk[b, BR_TB] = tnow
+    brk[b, BR_NB] += 1.0
+    brk[b, BR_EPS] = 0.0
+    brk[b, BR_WB] = 0.0
+    if ftab[f, FT_BSTART] > 0.5:
+        brk[b, BR_EB] += st * (sc * sc / k_n + tc * tc / k_t) * 0.5
 
 
 @njit(inline="always")
 def _contact(b, stt, sr, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, tnow, dr,
-             t_old, defer):
+             t_old, defer, rinv):
     """Fracture and the contact law of bond b (:mod:`dem.fracture`) after its pair law gave
     (``s_new``, ``t_new``): returns the (sigma, tau) the pair carries this step.
 
@@ -491,7 +547,7 @@ def _contact(b, stt, sr, i, j, qi, qj, ex, ey, s_new, t_new, k_n, k_t, st, statu
         if not _breaks(b, s, i, j, (qi, qj, ex, ey, s_new, t_new, k_n, k_t, st), (fid, fstr, ftab, brk), tnow):
             return s_new, t_new, 0
         broke = True
-    sc, tc = _touch(b, stt, broke, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, dr, t_old)
+    sc, tc = _touch(b, stt, broke, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, brk, dr, t_old, rinv, tnow)
     return sc, tc, 0
 
 
@@ -562,10 +618,17 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
             else:
                 work = st * (0.5 * (s_old + s_new) * dr + 0.5 * (t_old + t_new) * ds)
         s_new, t_new, nd = _contact(b, stt, sr, i, j, bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, s_new, t_new, a,
-                                    shear_scale * a, st, status, fid, fstr, ftab, brk, tnow, dr, t_old, defer)
-        if track_work and unlinked:
-            work += st * 0.5 * (t_old + t_new) * ds
+                                    shear_scale * a, st, status, fid, fstr, ftab, brk, tnow, dr, t_old, defer, rinv)
         bst[b, BS_TAU] = t_new
+        if unlinked:
+            if track_work:
+                work += st * 0.5 * (t_old + t_new) * ds
+            if status[b] == LINKED:  # (bonded this step, scene.bonding: the new bond starts from the
+                if ftab[fid[b], FT_BSTART] > 0.5:  # contact's stresses, or from none)
+                    bst[b, BS_SIG] = 0.0
+                    bst[b, BS_TAU] = 0.0
+                else:
+                    bst[b, BS_SIG] = s_new
     elif track_work:
         work = st * (0.5 * (s_old + s_new) * dr + 0.5 * (t_old + t_new) * ds)
     bfx = st * (s_new * ex - t_new * ey)
@@ -605,7 +668,7 @@ def _break_pass(bonds_, bst, bf, shear_scale, s, rb, status, tabs, tnow):
                 continue  # (below its bound: not deferred)
             kt = shear_scale * a
             if _breaks_inline(b, s, i, j, (bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, sg, tu, a, kt, st), tabs, tnow):
-                sc, tc = _touch(b, LINKED, True, sg, tu, a, kt, st, status, fid, fstr, ftab, brk, 0.0, tu)
+                sc, tc = _touch(b, LINKED, True, sg, tu, a, kt, st, status, fid, fstr, ftab, brk, 0.0, tu, 0.0, tnow)
                 bst[b, BS_TAU] = tc
                 fx = st * (sc * ex - tc * ey)
                 fy = st * (sc * ey + tc * ex)

@@ -119,7 +119,7 @@ class Model:
     fstr: np.ndarray = None   # (B, 3) float32 strength factor fs (Weibull scatter; 1 without), the pair's
                               # critical-damping factor 2 sqrt(k_n m* / S_t) (kg/(s m^2)) of its contact and
                               # the skip bound fs / L (dem.fracture.bound_factor; inf: never breaks)
-    ftab: np.ndarray = None   # (F, 16) [criterion code (-1: never breaks), 4 kernel coefficients, mu_s, mu_k,
+    ftab: np.ndarray = None   # (F, 20) [criterion code (-1: never breaks), 4 kernel coefficients, mu_s, mu_k,
                               # contact damping / dt (set by the Simulation before each call), the friction
                               # law and its rate-and-state parameters: columns dem.state.FT_*]
     status0: np.ndarray = None  # (B,) int8 initial pair state (LINKED, or SEPARATED on unlinked interfaces)

@@ -394,8 +394,9 @@ class Simulation:
         work of bonds and contacts: their elastic energy plus what friction, breaking and plastic
         flow took), ``damping`` (local and viscous), ``contact_damping`` (of touching pairs' normal
         motion: not in the internal work), the parts of the internal work that
-        :func:`dem.fracture.energies` records (``fracture``, ``friction``), ``stored`` (internal
-        less those: the elastic energy, and in plastic scenes with the plastic dissipation) and
+        :func:`dem.fracture.energies` records (``fracture``, ``friction``, ``bonding``: released
+        where pairs bonded stress-free), ``stored`` (internal less those: the elastic energy,
+        and in plastic scenes with the plastic dissipation) and
         ``residual`` = kinetic0 + external - kinetic - internal - damping - contact_damping (the
         integrator's error: first order in the step where contacts start and end, measured in
         tests/test_contacts.py and tests/test_fragmentation.py), and ``elastic``, the elastic energy
@@ -408,8 +409,9 @@ class Simulation:
         s = self.state
         e = energies(self)
         out = dict(external=s.wext, kinetic=self.kinetic_energy, internal=s.work, damping=s.wdamp,
-                   fracture=e["fracture"], friction=e["friction"], contact_damping=e["contact_damping"])
-        out["stored"] = s.work - e["fracture"] - e["friction"]
+                   fracture=e["fracture"], friction=e["friction"], contact_damping=e["contact_damping"],
+                   bonding=e["bonding"])
+        out["stored"] = s.work - e["fracture"] - e["friction"] - e["bonding"]
         out["elastic"] = self.elastic_energy()
         out["residual"] = kinetic0 + s.wext - self.kinetic_energy - s.work - s.wdamp - e["contact_damping"]
         return out

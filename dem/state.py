@@ -7,7 +7,7 @@ module-level constants below (numba freezes globals, so they cost nothing in com
 
 Fracture (:mod:`dem.fracture`) adds to :class:`BondState` the pair state of each bond
 (``status``, (B,) int8: linked / unlinked in contact, sticking or slipping / unlinked apart, the
-codes ``LINKED``, ``STICK``, ``SLIP``, ``SEPARATED``) and its break record ``brk`` (B, 10); both
+codes ``LINKED``, ``STICK``, ``SLIP``, ``SEPARATED``) and its break record ``brk`` (B, 16); both
 are empty in scenes without fracture. Contacts between elements that were never bonded (the broad
 phase of ``dem.contacts = "all"``, :mod:`dem.contacts`) keep their pairs ``cpair``, their state
 ``cst`` (columns ``CS_*``) and the accumulators ``cacc`` (``CA_*``) here, so that checkpoints carry
@@ -40,15 +40,23 @@ LINKED, STICK, SLIP, SEPARATED = 0, 1, 2, 3
 # breaking, elastic energy released at breaking (J), friction dissipation (J), accumulated slip
 # (m), the normal of the contact face of an unlinked pair (from i to j), the dissipation of the
 # contact's normal damping (J), the rate-and-state friction state theta (s; scene.fracture.
-# RateStateFriction, from its theta0; unused by Coulomb friction)
+# RateStateFriction, from its theta0; unused by Coulomb friction); then the bonding record
+# (scene.bonding, scenes with a bonding criterion only): the pair strain since its faces last touched
+# (negative: approach), the friction work per face area counted toward bonding (J/m^2), the time it
+# last bonded (-1: never), how many times it bonded, the elastic energy released by stress-free
+# bonding (J), the criterion's value when it last bonded (|sigma| Pa, |eps|, or the work J/m^2)
 BR_T, BR_MODE, BR_VAL, BR_E, BR_FRIC, BR_SLIP, BR_NX, BR_NY, BR_DAMP, BR_THETA = range(10)
-BR_COLS = 10
+BR_EPS, BR_WB, BR_TB, BR_NB, BR_EB, BR_BVAL = range(10, 16)
+BR_COLS = 16
 # ftab[f] (dem.model.Model.ftab, one row per pair of materials, dem.fracture.bond_tables): the
 # criterion code and its four coefficients, mu_s, mu_k, contact damping / dt, then the friction
 # law (scene.fracture.FRICTION_*: 0 Coulomb, 1 rate-and-state aging, 2 slip law) and its a, b,
-# Dc (m), V0 (m/s), mu0, 1 / dt (1/s; set per call, like the damping column), theta0 (s)
+# Dc (m), V0 (m/s), mu0, 1 / dt (1/s; set per call, like the damping column), theta0 (s); then the
+# bonding criterion (scene.bonding.BOND_*: 0 never bonds), its threshold, sigma_min (Pa) and the new
+# bond's start (0 carry, 1 stress-free)
 FT_DAMP, FT_LAW, FT_A, FT_B, FT_DC, FT_V0, FT_MU0, FT_IDT, FT_TH0 = range(7, 16)
-FT_COLS = 16
+FT_BOND, FT_BTH, FT_BMIN, FT_BSTART = range(16, 20)
+FT_COLS = 20
 # cst[c] of a contact between elements never bonded (dem.contacts): the normal and tangential stress
 # it carried last step (Pa), its state (CT_APART, CT_STICK, CT_SLIP)
 CS_SIG, CS_TAU, CS_CODE = 0, 1, 2
@@ -89,7 +97,7 @@ class State:
     szz_pl: np.ndarray = None   # (N,) returned sigma_zz of the last yielding step, Pa
     E_free: np.ndarray = None   # (3,) servo strain of the periodic cell's stress-free components
     status: np.ndarray = None   # (B,) int8 pair state (fracture only, else empty): LINKED .. SEPARATED
-    brk: np.ndarray = None      # (B, 10) break record, contact normal, friction state (fracture only): BR_*
+    brk: np.ndarray = None      # (B, 16) break record, contact normal, friction and bonding state (fracture only): BR_*
     cpair: np.ndarray = None    # (C, 2) int64 contacts between elements never bonded (dem.contacts, else empty)
     cst: np.ndarray = None      # (C, 3) their state: CS_*
     cacc: np.ndarray = None     # (4,) their dissipation, slip and the travel since the list was built: CA_*
@@ -123,9 +131,10 @@ class State:
         bst[:, 0] = np.linalg.norm(p.bond_vectors(), axis=1)
         bf = z(nb, 4)
         bf[:, 0:2] = p.bond_vectors() / bst[:, :1]
-        status = np.ascontiguousarray(model.status0, dtype=np.int8)
+        status = np.array(model.status0, dtype=np.int8)  # (a copy: the model's stays the initial state)
         brk = np.zeros((len(status), BR_COLS))
         brk[:, BR_T] = -1.0
+        brk[:, BR_TB] = -1.0
         if len(status):  # (pairs that start unlinked touch across the face normal to their bond)
             brk[:, BR_NX:BR_NY + 1] = bf[:, 0:2]
             brk[:, BR_THETA] = model.ftab[model.fid, FT_TH0]
@@ -202,7 +211,10 @@ class State:
                 kw[f.name] = val.copy() if val.ndim else val[()].item()
         brk = kw.get("brk")
         if brk is not None and brk.ndim == 2 and brk.shape[1] < BR_COLS:  # (written before a column was
-            kw["brk"] = np.hstack([brk, np.zeros((brk.shape[0], BR_COLS - brk.shape[1]))])  # added: zeros)
+            pad = np.zeros((brk.shape[0], BR_COLS - brk.shape[1]))        # added: zeros, never bonded)
+            if brk.shape[1] <= BR_TB:
+                pad[:, BR_TB - brk.shape[1]] = -1.0
+            kw["brk"] = np.hstack([brk, pad])
         return cls(**kw), meta
 
 

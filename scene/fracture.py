@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .bonding import Bonding, make_bonding
 from .errors import SceneError, _fmt, check_choice, check_int, check_number
 
 # Codes shared with compiled kernels.
@@ -556,13 +557,16 @@ STATES = ("linked", "unlinked")
 @dataclass(frozen=True)
 class Interface:
     """The bond between two named materials: its own fracture law and friction (each None: the
-    materials' rule, see :meth:`scene.Scene.pair_fracture`), and its initial state: "linked"
-    (bonded) or "unlinked" (the pairs across it start broken, as frictional contacts)."""
+    materials' rule, see :meth:`scene.Scene.pair_fracture`), its initial state: "linked"
+    (bonded) or "unlinked" (the pairs across it start broken, as frictional contacts), and the
+    criterion by which its unlinked pairs bond again (:class:`scene.bonding.Bonding`; None: they
+    never do)."""
 
     materials: tuple
     fracture: Fracture | None = None
     friction: Friction | None = None
     state: str = "linked"
+    bonding: Bonding | None = None
 
     def __post_init__(self):
         m = self.materials
@@ -580,7 +584,7 @@ def make_interface(spec, path: str) -> Interface:
     """Build an :class:`Interface` from an ``[[interfaces]]`` table; errors name ``path.key``. The
     material names are checked against the scene's by :class:`scene.Scene`."""
     spec = _table(spec, path, "([[interfaces]])")
-    _no_unknown(spec, {"materials", "fracture", "friction", "state"}, path)
+    _no_unknown(spec, {"materials", "fracture", "friction", "state", "bonding"}, path)
     m = spec.get("materials")
     if not isinstance(m, (list, tuple)) or len(m) != 2:
         raise SceneError(f"expected two material names [\"a\", \"b\"], got {_fmt(m)}", f"{path}.materials")
@@ -593,7 +597,8 @@ def make_interface(spec, path: str) -> Interface:
     frac = make_fracture(spec["fracture"], f"{path}.fracture") if "fracture" in spec else None
     fric = make_friction(spec["friction"], f"{path}.friction") if "friction" in spec else None
     state = check_choice(spec.get("state", "linked"), f"{path}.state", STATES)
-    return Interface(tuple(m), frac, fric, state)
+    bond = make_bonding(spec["bonding"], f"{path}.bonding") if "bonding" in spec else None
+    return Interface(tuple(m), frac, fric, state, bond)
 
 
 def weaker(a: Fracture | None, b: Fracture | None) -> Fracture | None:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .bonding import Bonding, make_bonding
 from .errors import SceneError, check_number
 from .fracture import Fracture, Friction, RateStateFriction, make_fracture, make_friction
 
@@ -191,6 +192,7 @@ class Material:
     hardening: Hardening | None = None
     fracture: Fracture | None = None    # bond breaking law (scene.fracture); None: never breaks
     friction: Friction | RateStateFriction | None = None  # friction of its contacts; None: none given
+    bonding: Bonding | None = None      # re-bonding of its unlinked pairs (scene.bonding); None: never
 
     @property
     def G(self) -> float:
@@ -218,10 +220,11 @@ class Material:
 
 def material(name: str = "material", *, rho, E=None, nu=None, K=None, G=None, yield_stress=None,
              hardening: dict | Hardening | None = None, fracture=None, friction=None,
-             path: str = "material") -> Material:
+             bonding=None, path: str = "material") -> Material:
     """Validate and build a :class:`Material` from density and any two elastic constants;
-    ``fracture`` and ``friction`` are scene-file tables (or a number for friction), see
-    :func:`scene.fracture.make_fracture` and :func:`scene.fracture.make_friction`."""
+    ``fracture``, ``friction`` and ``bonding`` are scene-file tables (or a number for friction), see
+    :func:`scene.fracture.make_fracture`, :func:`scene.fracture.make_friction` and
+    :func:`scene.bonding.make_bonding`."""
     rho = check_number(rho, f"{path}.rho", lo=0.0)
     given = {k: v for k, v in dict(E=E, nu=nu, K=K, G=G).items() if v is not None}
     if len(given) != 2:
@@ -242,7 +245,9 @@ def material(name: str = "material", *, rho, E=None, nu=None, K=None, G=None, yi
         fracture = make_fracture(fracture, f"{path}.fracture")
     if friction is not None:
         friction = make_friction(friction, f"{path}.friction")
-    return Material(name, rho, E_, nu_, yield_stress, hardening, fracture, friction)
+    if bonding is not None:
+        bonding = make_bonding(bonding, f"{path}.bonding")
+    return Material(name, rho, E_, nu_, yield_stress, hardening, fracture, friction, bonding)
 
 
 def _to_E_nu(g: dict, path: str) -> tuple[float, float]:

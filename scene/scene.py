@@ -76,6 +76,7 @@ class Scene:
         self._check_interfaces(names)
         self._check_cracks()
         self._check_rate_state()
+        self._check_bonding()
         if self.physics.fracture and not self.can_break and self.dem.contacts == "bonds":
             raise SceneError("fracture is on but nothing can break or touch: no material and no interface "
                              "has a fracture criterion, no interface is unlinked and dem.contacts = \"bonds\"; give a "
@@ -97,6 +98,27 @@ class Scene:
                              f"state is kept per bond); dem.contacts = {self.dem.contacts!r} adds contacts "
                              "between elements never bonded, which take Coulomb friction only: set "
                              "dem.contacts = \"bonds\" or use law = \"coulomb\"", "dem.contacts")
+
+    def bondings(self):
+        """The bonding criteria the scene gives: (key path, Bonding, (mi, mj)) for each material and
+        interface entry that has one."""
+        out = [(f"materials[{k}].bonding", m.bonding, (k, k)) for k, m in enumerate(self.materials)
+               if m.bonding is not None]
+        out += [(f"interfaces[{k}].bonding", i.bonding, tuple(self.material_index(n) for n in i.materials))
+                for k, i in enumerate(self.interfaces) if i.bonding is not None]
+        return out
+
+    def _check_bonding(self):
+        """A friction-work criterion on a pair without friction can never be met."""
+        for path, bd, (mi, mj) in self.bondings():
+            if bd.key != "w_bond":
+                continue
+            fr = self.pair_friction(mi, mj)
+            if fr is None or fr.mu_kinetic <= 0.0:
+                raise SceneError(f"w_bond = {bd.threshold:.6g} J/m^2 can never be met: the pairs' friction "
+                                 f"{'is none' if fr is None else 'coefficient is 0'}, so they dissipate no "
+                                 "friction work; give them a friction law with mu > 0 or another criterion "
+                                 "(sigma_bond, eps_bond)", f"{path}.w_bond")
 
     def _check_cracks(self):
         object.__setattr__(self, "cracks", tuple(self.cracks))
@@ -208,6 +230,15 @@ class Scene:
             return b.friction
         return b.friction if b.friction.mu_static < a.friction.mu_static else a.friction
 
+    def pair_bonding(self, mi: int, mj: int):
+        """The bonding criterion (:class:`scene.bonding.Bonding`) of unlinked pairs between materials
+        ``mi`` and ``mj``: the material's own for ``mi == mj``, the interface entry's between two
+        materials (two materials without one never bond). None: the pairs never bond."""
+        if mi == mj:
+            return self.materials[mi].bonding
+        itf = self.interface(mi, mj)
+        return itf.bonding if itf is not None else None
+
     def pair_state(self, mi: int, mj: int) -> str:
         """The initial state of the pairs between materials ``mi`` and ``mj``: "linked" unless an
         interface entry says "unlinked"."""
@@ -284,7 +315,8 @@ def scene_from_dict(d: dict, base_dir: Path | None = None) -> Scene:
     if not mats_spec:
         raise SceneError("at least one [[materials]] table is required", "materials")
     mats = []
-    mkeys = {"name", "rho", "E", "nu", "K", "G", "yield_stress", "hardening", "fracture", "friction"}
+    mkeys = {"name", "rho", "E", "nu", "K", "G", "yield_stress", "hardening", "fracture", "friction",
+             "bonding"}
     for k, m in enumerate(mats_spec):
         p = f"materials[{k}]"
         if not isinstance(m, dict):

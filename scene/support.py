@@ -62,8 +62,38 @@ def warnings(scene, solver: str | None = None) -> list[str]:
         unl = [f"interfaces[{k}]" for k, i in enumerate(scene.interfaces) if i.state == "unlinked"]
         if unl:
             out.append(f"unlinked interfaces given but physics.fracture is false: they stay linked ({', '.join(unl)})")
+        bnd = [path for path, _, _ in scene.bondings()]
+        if bnd:
+            out.append(f"bonding criteria given but physics.fracture is false: they are ignored ({', '.join(bnd)})")
+    else:
+        out += bonding_warnings(scene)
     if solver != "dem":
         out += ignored(scene, "fem")
+    return out
+
+
+def bonding_warnings(scene) -> list[str]:
+    """Bonding criteria (:mod:`scene.bonding`) that are never used or hardly useful: on pairs that
+    can never become unlinked (no fracture law, not an unlinked interface, no initial crack, the
+    bond list only); a force threshold at or above the new bond's strength in uniaxial compression
+    with ``start = "carry"`` (the new bond would break at once); the broad phase's contacts, which
+    never bond."""
+    out = []
+    for path, bd, (mi, mj) in scene.bondings():
+        fr = scene.pair_fracture(mi, mj)
+        if (fr is None and scene.pair_state(mi, mj) == "linked" and not scene.cracks
+                and scene.dem.contacts != "granular"):
+            out.append(f"{path}: these pairs never become unlinked (no fracture law, a linked interface, no "
+                       "initial crack), so they never bond again")
+        if bd.key == "sigma_bond" and bd.start == "carry" and fr is not None:
+            sc = fr.criterion.strength("compression")
+            if bd.threshold >= sc:
+                out.append(f"{path}.sigma_bond: {bd.threshold:.6g} Pa is at or above the pairs' strength in "
+                           f"uniaxial compression ({sc:.6g} Pa): a bond that starts from the contact's force "
+                           "(start = \"carry\") breaks at once; lower sigma_bond or set start = \"stress-free\"")
+    if scene.bondings() and scene.dem.contacts != "bonds":
+        out.append(f"dem.contacts = {scene.dem.contacts!r}: only pairs of the bond list (neighbours in the "
+                   "initial packing) bond again; the broad phase's contacts between elements never bonded do not")
     return out
 
 
