@@ -22,18 +22,20 @@ plate - touch through the contact list built here:
   (compression only) with the bond's stiffness ``a = 1 / (q_i hG_i + q_j hG_j)`` (stress per
   metre), without the volumetric term; the tangential stress is the pair law's spring
   ``shear_scale * a`` per metre of relative tangential motion (rotations included), capped by the
-  Coulomb friction of the two materials (``scene.pair_friction``; none given: frictionless) as in
-  :func:`dem.kernels._contact`, and the normal motion is damped where ``dem.contact_damping`` asks.
-  Contact forces, their moments and their share ``q n (x) f`` of the average stress (5) enter the
-  element pass.
+  friction of the two materials (``scene.pair_friction``; none given: frictionless), Coulomb or
+  rate-and-state, as in :func:`dem.kernels._contact`, and the normal motion is damped where
+  ``dem.contact_damping`` asks. Contact forces, their moments and their share ``q n (x) f`` of the
+  average stress (5) enter the element pass.
 * **Broken bonds that came apart** (``SEPARATED``): at each rebuild their contact face is turned to
   the current line of centres and their normal history set to the gap along it (the bond's stiffness
   times ``r - r0``, r0 the bond's length at rest), so that a pair that was bonded and meets again
   after its elements rolled or turned touches where the two discs do, not across a face that no
   longer faces the other element.
 
-Pairs keep their tangential state and their last stresses across rebuilds (matched by (i, j));
-dissipation and slip are summed over all contacts in ``State.cacc``.
+Pairs keep their tangential state, their last stresses and their rate-and-state friction state
+(``CS_THETA``, from the friction's theta0 when a pair enters the list; it is lost when the pair
+leaves the list, and starts again from theta0 if it comes back) across rebuilds (matched by (i,
+j)); dissipation and slip are summed over all contacts in ``State.cacc``.
 
 Example (a column of grains collapsing under gravity: ``tests/test_contacts.py``)::
 
@@ -51,11 +53,34 @@ import numpy as np
 
 from .jit import njit
 from .model import BC_A
-from .state import BF_NX, BF_NY, BR_NX, BR_NY, BS_SIG, CA_TRAVEL, CS_CODE, CT_APART, SEPARATED
+from .state import (
+    BF_NX,
+    BF_NY,
+    BR_NX,
+    BR_NY,
+    BS_SIG,
+    CA_TRAVEL,
+    CF_A,
+    CF_B,
+    CF_COLS,
+    CF_DAMP,
+    CF_DC,
+    CF_IDT,
+    CF_LAW,
+    CF_MU0,
+    CF_TH0,
+    CF_V0,
+    CS_CODE,
+    CS_COLS,
+    CS_THETA,
+    CT_APART,
+    SEPARATED,
+)
 
 #: the contact bundle of the kernels: pairs (C, 2) i < j, each pair's row of ``ctab``, its constants
 #: ``con`` (columns ``CC_*``), its state ``cst`` (``dem.state.CS_*``), the friction rows ``ctab``
-#: [mu_s, mu_k, contact damping / dt], the per-element sums ``fc`` (N, 6) [fx, fy, moment,
+#: (``dem.state.CF_*``: mu_s, mu_k, contact damping / dt, the friction law and its rate-and-state
+#: parameters), the per-element sums ``fc`` (N, 6) [fx, fy, moment,
 #: q n (x) f: xx, yy, xy] the contact pass writes, the accumulators ``acc`` (``dem.state.CA_*``)
 #: and ``lim``, half the skin (m). Without a broad phase: empty arrays and ``fc`` of no rows.
 Contacts = namedtuple("Contacts", ["pair", "row", "con", "cst", "ctab", "fc", "acc", "lim"])
@@ -66,8 +91,8 @@ CC_A, CC_R0, CC_ST, CC_QI, CC_QJ, CC_DAMP = range(6)
 
 def empty(n=0):
     """The bundle of a scene without a broad phase."""
-    return Contacts(np.zeros((0, 2), np.int64), np.zeros(0, np.int32), np.zeros((0, 6)), np.zeros((0, 3)),
-                    np.zeros((1, 3)), np.zeros((n, 6)), np.zeros(4), 0.0)
+    return Contacts(np.zeros((0, 2), np.int64), np.zeros(0, np.int32), np.zeros((0, 6)), np.zeros((0, CS_COLS)),
+                    np.zeros((1, CF_COLS)), np.zeros((n, 6)), np.zeros(4), 0.0)
 
 
 @njit(cache=True)
@@ -136,15 +161,21 @@ def near_pairs(x, rad, skin):
 
 
 def friction_table(scene):
-    """(nm * nm, 3) rows [mu_s, mu_k, contact damping / dt (0 here)] of each ordered pair of
-    materials (row ``m_i * nm + m_j``), from ``scene.pair_friction`` (none: frictionless)."""
+    """(nm * nm, CF_COLS) rows [mu_s, mu_k, contact damping / dt (0 here), the friction law (0
+    Coulomb) and its rate-and-state a, b, Dc, V0, mu0, 1 / dt (0 here), theta0] of each ordered
+    pair of materials (row ``m_i * nm + m_j``; columns ``dem.state.CF_*``), from
+    ``scene.pair_friction`` (none: frictionless)."""
     nm = len(scene.materials)
-    tab = np.zeros((nm * nm, 3))
+    tab = np.zeros((nm * nm, CF_COLS))
     for a in range(nm):
         for b in range(nm):
             fc = scene.pair_friction(min(a, b), max(a, b))
             if fc is not None:
-                tab[a * nm + b, :2] = fc.mu_static, fc.mu_kinetic
+                r = tab[a * nm + b]
+                r[:2] = fc.mu_static, fc.mu_kinetic
+                if fc.law == "rate-state":
+                    r[CF_LAW], r[CF_A], r[CF_B], r[CF_DC], r[CF_V0] = fc.code, fc.a, fc.b, fc.Dc, fc.V0
+                    r[CF_MU0], r[CF_TH0] = fc.mu0, fc.theta0
     return tab
 
 
@@ -198,7 +229,8 @@ class ContactList:
             row = (m.mat_id[i].astype(np.int64) * self.n_mat + m.mat_id[j]).astype(np.int32)
         else:
             con, row = self.bundle.con, self.bundle.row
-        self.ctab[:, 2] = self.sim.scene.dem.contact_damping / self.sim.dt
+        self.ctab[:, CF_DAMP] = self.sim.scene.dem.contact_damping / self.sim.dt
+        self.ctab[:, CF_IDT] = 1.0 / self.sim.dt
         self.bundle = Contacts(s.cpair, row, con, s.cst, self.ctab, self.fc, s.cacc, 0.5 * self.skin)
         return self.bundle
 
@@ -213,8 +245,10 @@ class ContactList:
         if len(self.bond_key):
             k = np.minimum(np.searchsorted(self.bond_key, key), len(self.bond_key) - 1)
             new, key = new[self.bond_key[k] != key], key[self.bond_key[k] != key]
-        cst = np.zeros((len(new), 3))
+        cst = np.zeros((len(new), CS_COLS))
         cst[:, CS_CODE] = CT_APART
+        mid = self.sim.model.mat_id
+        cst[:, CS_THETA] = self.ctab[mid[new[:, 0]].astype(np.int64) * self.n_mat + mid[new[:, 1]], CF_TH0]
         if len(s.cpair):
             old = s.cpair[:, 0] * p.n + s.cpair[:, 1]
             k = np.minimum(np.searchsorted(old, key), len(old) - 1)

@@ -96,9 +96,20 @@ from .state import (
     CA_FRIC,
     CA_SLIP,
     CA_TRAVEL,
+    CF_A,
+    CF_B,
+    CF_DAMP,
+    CF_DC,
+    CF_IDT,
+    CF_LAW,
+    CF_MU0,
+    CF_MUK,
+    CF_MUS,
+    CF_V0,
     CS_CODE,
     CS_SIG,
     CS_TAU,
+    CS_THETA,
     CT_APART,
     CT_SLIP,
     CT_STICK,
@@ -732,7 +743,8 @@ def contacts(kin, ct, shear_scale, track_work):
     """The contacts between elements never bonded (:mod:`dem.contacts`), one parallel region of
     one iteration (the scatter into the elements' sums ``ct.fc`` is serial): zeroes ``ct.fc``,
     then per pair of ``ct.pair`` its compressive normal stress ``a (r - q_i - q_j)`` along the line
-    of centres, damped where ``ct.ctab`` asks, its tangential spring capped by Coulomb friction,
+    of centres, damped where ``ct.ctab`` asks, its tangential spring capped by friction (Coulomb,
+    or rate-and-state: :func:`_rate_state`, the state in ``ct.cst``),
     and adds force, moment and the share ``q n (x) f`` of the average stress to both elements.
     Returns (work over the step: of the elastic normal stress and the carried tangential one, as
     :func:`_pair` counts an unlinked bond's; the damping's dissipation goes to ``ct.acc``, the
@@ -778,14 +790,23 @@ def contacts(kin, ct, shear_scale, track_work):
             f = row[c]
             sig = a * gap
             sel = sig  # (the elastic stress: the work below, as the bonds count it, leaves the damping out)
-            if ctab[f, 2] > 0.0:  # damping of the normal motion (never tension)
-                sd = min(sig + ctab[f, 2] * con[c, 5] * dr, 0.0)
+            if ctab[f, CF_DAMP] > 0.0:  # damping of the normal motion (never tension)
+                sd = min(sig + ctab[f, CF_DAMP] * con[c, 5] * dr, 0.0)
                 acc[CA_DAMP] += St * (sd - sig) * dr
                 sig = sd
             kt = shear_scale * a
             t_old = cst[c, CS_TAU]
             t_tr = t_old + kt * ds
-            tc, dsl, dfr, slips = _coulomb(t_tr, sig, ctab[f, 0], ctab[f, 1], code == CT_SLIP, kt, t_old, St)
+            if ctab[f, CF_LAW] > 0.0:  # rate-and-state friction (its state in cst, theta)
+                tc, dsl, thn = _rate_state(t_tr, -sig, kt, 1.0 / ctab[f, CF_IDT], cst[c, CS_THETA], ctab[f, CF_A],
+                                           ctab[f, CF_B], ctab[f, CF_DC], ctab[f, CF_V0], ctab[f, CF_MU0],
+                                           ctab[f, CF_LAW] > 1.5)
+                cst[c, CS_THETA] = thn
+                dfr = St * 0.5 * (t_old + tc) * (dsl if tc > 0.0 else -dsl)
+                slips = dsl > 0.0
+            else:
+                tc, dsl, dfr, slips = _coulomb(t_tr, sig, ctab[f, CF_MUS], ctab[f, CF_MUK], code == CT_SLIP, kt,
+                                               t_old, St)
             if slips:
                 acc[CA_SLIP] += dsl
                 acc[CA_FRIC] += dfr

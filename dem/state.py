@@ -58,8 +58,15 @@ FT_DAMP, FT_LAW, FT_A, FT_B, FT_DC, FT_V0, FT_MU0, FT_IDT, FT_TH0 = range(7, 16)
 FT_BOND, FT_BTH, FT_BMIN, FT_BSTART = range(16, 20)
 FT_COLS = 20
 # cst[c] of a contact between elements never bonded (dem.contacts): the normal and tangential stress
-# it carried last step (Pa), its state (CT_APART, CT_STICK, CT_SLIP)
-CS_SIG, CS_TAU, CS_CODE = 0, 1, 2
+# it carried last step (Pa), its state (CT_APART, CT_STICK, CT_SLIP), its rate-and-state friction state
+# theta (s; from the friction's theta0 when the pair enters the list; unused by Coulomb friction)
+CS_SIG, CS_TAU, CS_CODE, CS_THETA = 0, 1, 2, 3
+CS_COLS = 4
+# ctab[m_i * n_mat + m_j] (dem.contacts.friction_table): the contacts' friction per ordered pair of
+# materials: mu_s, mu_k, contact damping / dt (set per call), the friction law (scene.fracture.FRICTION_*)
+# and its a, b, Dc (m), V0 (m/s), mu0, 1 / dt (1/s, set per call), theta0 (s)
+CF_MUS, CF_MUK, CF_DAMP, CF_LAW, CF_A, CF_B, CF_DC, CF_V0, CF_MU0, CF_IDT, CF_TH0 = range(11)
+CF_COLS = 11
 CT_APART, CT_STICK, CT_SLIP = 0, 1, 2
 # cacc: the contacts' friction and normal-damping dissipation (J), their accumulated slip (m), and the
 # largest travel of an element since the list was built (m, a bound: the sum of each step's largest
@@ -99,7 +106,7 @@ class State:
     status: np.ndarray = None   # (B,) int8 pair state (fracture only, else empty): LINKED .. SEPARATED
     brk: np.ndarray = None      # (B, 16) break record, contact normal, friction and bonding state (fracture only): BR_*
     cpair: np.ndarray = None    # (C, 2) int64 contacts between elements never bonded (dem.contacts, else empty)
-    cst: np.ndarray = None      # (C, 3) their state: CS_*
+    cst: np.ndarray = None      # (C, 4) their state: CS_*
     cacc: np.ndarray = None     # (4,) their dissipation, slip and the travel since the list was built: CA_*
     t: float = 0.0
     step: int = 0
@@ -116,7 +123,7 @@ class State:
         if self.cpair is None:  # (no broad phase: no contacts of its own)
             self.cpair = np.zeros((0, 2), np.int64)
         if self.cst is None:
-            self.cst = np.zeros((0, 3))
+            self.cst = np.zeros((0, CS_COLS))
         if self.cacc is None:
             self.cacc = np.zeros(4)
 
@@ -209,6 +216,9 @@ class State:
                     continue  # (a checkpoint without fracture or broad phase: the defaults)
                 val = z[f.name]
                 kw[f.name] = val.copy() if val.ndim else val[()].item()
+        cst = kw.get("cst")
+        if cst is not None and cst.ndim == 2 and cst.shape[1] < CS_COLS:  # (before the friction state: such
+            kw["cst"] = np.hstack([cst, np.zeros((cst.shape[0], CS_COLS - cst.shape[1]))])  # scenes were Coulomb)
         brk = kw.get("brk")
         if brk is not None and brk.ndim == 2 and brk.shape[1] < BR_COLS:  # (written before a column was
             pad = np.zeros((brk.shape[0], BR_COLS - brk.shape[1]))        # added: zeros, never bonded)

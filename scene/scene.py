@@ -75,29 +75,12 @@ class Scene:
                 raise SceneError(f"region {reg.name!r} extends outside the domain", f"regions[{k}]")
         self._check_interfaces(names)
         self._check_cracks()
-        self._check_rate_state()
         self._check_bonding()
         if self.physics.fracture and not self.can_break and self.dem.contacts == "bonds":
             raise SceneError("fracture is on but nothing can break or touch: no material and no interface "
                              "has a fracture criterion, no interface is unlinked and dem.contacts = \"bonds\"; give a "
                              "material 'fracture' table (or an [[interfaces]] entry), or set physics.fracture = false",
                              "physics.fracture")
-
-    def _check_rate_state(self):
-        """Rate-and-state friction keeps a state per pair: the pairs that were bonded (unlinked
-        ones, dem.fracture) have it; the broad phase's contacts (dem.contacts = "all" or
-        "granular") do not yet."""
-        if self.dem.contacts == "bonds":
-            return
-        where = [f"materials[{k}].friction" for k, m in enumerate(self.materials)
-                 if isinstance(m.friction, RateStateFriction)]
-        where += [f"interfaces[{k}].friction" for k, i in enumerate(self.interfaces)
-                  if isinstance(i.friction, RateStateFriction)]
-        if where:
-            raise SceneError(f"rate-and-state friction ({where[0]}) is for pairs bonded at the start (their "
-                             f"state is kept per bond); dem.contacts = {self.dem.contacts!r} adds contacts "
-                             "between elements never bonded, which take Coulomb friction only: set "
-                             "dem.contacts = \"bonds\" or use law = \"coulomb\"", "dem.contacts")
 
     def bondings(self):
         """The bonding criteria the scene gives: (key path, Bonding, (mi, mj)) for each material and

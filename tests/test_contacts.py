@@ -11,7 +11,7 @@ from dem.contacts import CC_A, CC_R0, CC_ST, ContactList, Contacts, near_pairs
 from dem.fracture import energies
 from dem.model import BC_A, BC_ST
 from dem.simulation import Simulation
-from dem.state import BF_FX, BF_FY, BF_NX, BF_NY, BS_SIG, BS_TAU, CS_SIG, CS_TAU, LINKED, SEPARATED, State
+from dem.state import BF_FX, BF_FY, BF_NX, BF_NY, BS_SIG, BS_TAU, CF_COLS, CS_SIG, CS_TAU, LINKED, SEPARATED, State
 from scene import SceneError, scene_from_dict
 from scene.support import require
 
@@ -175,16 +175,19 @@ def test_contact_pass_matches_numpy_reference():
     r = np.linalg.norm(kin[pair[:, 1], :2] - kin[pair[:, 0], :2], axis=1)
     con = np.column_stack([rng.uniform(1e9, 2e9, c), r * rng.uniform(0.9, 1.1, c), rng.uniform(1e-3, 2e-3, c),
                            0.5 * r, 0.5 * r, rng.uniform(1e3, 2e3, c)])
-    cst = np.column_stack([np.zeros(c), rng.standard_normal(c) * 1e5, rng.integers(0, 3, c).astype(float)])
+    cst = np.column_stack([np.zeros(c), rng.standard_normal(c) * 1e5, rng.integers(0, 3, c).astype(float),
+                           np.ones(c)])  # (the last column, theta, unused by Coulomb friction)
     cst[cst[:, 2] == 0, 1] = 0.0  # (a pair apart carries no tangential history)
-    ctab = np.array([[0.5, 0.4, 0.0], [0.3, 0.3, 200.0]])
+    ctab = np.zeros((2, CF_COLS))
+    ctab[:, :3] = [[0.5, 0.4, 0.0], [0.3, 0.3, 200.0]]
     ct = Contacts(pair.astype(np.int64), rng.integers(0, 2, c).astype(np.int32), con, cst.copy(), ctab,
                   rng.standard_normal((n, 6)), np.zeros(4), 1.0)
     fc_ref, cst_ref, damp = contact_reference(kin, ct, 0.8)
     K.contacts(kin, ct, 0.8, False)
     assert 0.2 * c < np.sum(cst_ref[:, 2] > 0) < c  # (some touch, some do not)
     assert np.allclose(ct.fc, fc_ref, rtol=1e-12, atol=1e-12 * np.abs(fc_ref).max())
-    assert np.allclose(ct.cst, cst_ref, rtol=1e-12, atol=1e-12 * np.abs(cst_ref).max())
+    assert np.allclose(ct.cst[:, :3], cst_ref, rtol=1e-12, atol=1e-12 * np.abs(cst_ref).max())
+    assert np.all(ct.cst[:, 3] == 1.0)
     assert ct.acc[1] == pytest.approx(damp, rel=1e-12)
     assert np.allclose(ct.fc[:, :2].sum(axis=0), 0.0, atol=1e-12 * np.abs(ct.fc[:, :2]).max())  # (action = reaction)
 

@@ -104,14 +104,51 @@ def test_rate_state_missing_parameter_is_named(missing):
         make_friction(spec, "materials[0].friction")
 
 
-def test_rate_state_refused_with_the_broad_phase():
+def test_rate_state_accepted_with_the_broad_phase():
+    """Since 2026-12-22 the broad phase's contacts keep a state too (cst, CS_THETA): no refusal."""
+    from dataclasses import replace
+
     from benchmarks.cases_friction import rate_state_scene
 
     sc, _ = rate_state_scene(1e-3, 1e-3)
-    from dataclasses import replace
+    assert replace(sc, dem=replace(sc.dem, contacts="all")).dem.contacts == "all"
 
-    with pytest.raises(SceneError, match="dem.contacts"):
-        replace(sc, dem=replace(sc.dem, contacts="all"))
+
+@pytest.mark.parametrize("evolution", ["aging", "slip"])
+def test_broad_phase_contact_follows_the_law(evolution):
+    """One contact of the broad phase (two elements never bonded, dem.contacts) pressed at 5 MPa and
+    slid at V = 1 mm/s for 30 Dc: the contacts kernel's carried stress and state, step by step,
+    equal _rate_state called directly on the same trial (the bonds' update), and its mu settles to
+    the law's steady value at V within 1e-4 (its state to Dc / V within 1e-3)."""
+    from dem import kernels as K
+    from dem.contacts import Contacts
+    from dem.kernels import _rate_state
+    from dem.state import CF_A, CF_B, CF_COLS, CF_DC, CF_IDT, CF_LAW, CF_MU0, CF_V0, CS_COLS, CS_TAU, CS_THETA
+
+    law = RateStateFriction(**LAW, evolution=evolution)
+    a_n, R0, St, p, V, dt = 1e12, 1e-3, 1e-3, 5e6, 1e-3, 1e-5
+    kin = np.zeros((2, 5))
+    kin[1, 1] = R0 - p / a_n  # (j above i, pressed: a gap of -p / a)
+    ctab = np.zeros((1, CF_COLS))
+    ctab[0, [CF_LAW, CF_A, CF_B, CF_DC, CF_V0, CF_MU0, CF_IDT]] = (law.code, law.a, law.b, law.Dc, law.V0, law.mu0,
+                                                                   1.0 / dt)
+    cst = np.zeros((1, CS_COLS))
+    th0 = law.Dc / (0.1 * V)
+    cst[0, CS_THETA] = th0
+    ct = Contacts(np.array([[0, 1]], np.int64), np.zeros(1, np.int32),
+                  np.array([[a_n, R0, St, 0.5 * R0, 0.5 * R0, 0.0]]), cst, ctab, np.zeros((2, 6)), np.zeros(4), 1.0)
+    kin[1, 2] = V * dt  # (j's displacement increment each step: ds = -ey ux + ex uy = -V dt)
+    t_ref, th_ref = 0.0, th0
+    n = int(round(30 * law.Dc / (V * dt)))
+    worst = 0.0
+    for _ in range(n):
+        K.contacts(kin, ct, 1.0, False)
+        t_ref, _, th_ref = _rate_state(t_ref - a_n * V * dt, p, a_n, dt, th_ref, law.a, law.b, law.Dc, law.V0,
+                                       law.mu0, evolution == "slip")
+        worst = max(worst, abs(cst[0, CS_TAU] - t_ref) / p, abs(cst[0, CS_THETA] / th_ref - 1.0))
+    assert worst < 1e-12
+    assert abs(abs(cst[0, CS_TAU]) / p / float(law.steady_mu(V)) - 1.0) < 1e-4
+    assert abs(cst[0, CS_THETA] / (law.Dc / V) - 1.0) < 1e-3
 
 
 def test_old_checkpoint_gains_the_state_column(tmp_path):
