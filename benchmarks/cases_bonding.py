@@ -272,10 +272,11 @@ def _bonding(size):
         "the end is far smaller)"])
 
 
-#: measured (quick, 2026-12-22): see docs/verification.md. Two-sided bands, exact in binary.
+#: measured (quick, 2026-12-22): see docs/verification.md. Bands exact in binary; the fractions of 11 pairs
+#: (steps of 1/11) that must be 0 have a ceiling of 1/64 (a ceiling of 0 would not scale).
 BONDING_TOL = {**{f"{k}.bonded_fraction": (">=", 1.0) for k in ("force", "strain", "stress_free")},
                "work.bonded_fraction": (">=", 0.75), "work.linked_end": (">=", 1.0),
-               "force_below.bonded_fraction": ("<=", 0.0), "force_below.peak_tension_over_T": ("<=", 2.0 ** -30),
+               "force_below.bonded_fraction": ("<=", 0.015625), "force_below.peak_tension_over_T": ("<=", 2.0 ** -30),
                **{f"{k}.bond_value_err": ("in", (0.0, 0.015625)) for k in ("force", "strain")},
                **{f"work.bond_value_err_{k}": ("in", (0.0, 0.015625)) for k in ("min", "max")},
                "work.shear_after_over_mu_sigma": (">=", 1.5),
@@ -284,8 +285,8 @@ BONDING_TOL = {**{f"{k}.bonded_fraction": (">=", 1.0) for k in ("force", "strain
                    "force.peak_tension_err", "force.peak_tension2_err", "strain.peak_tension_err",
                    "stress_free.peak_tension_err", "strain.hooke_err")},
                "work.closed_form_err": ("<=", 0.015625), "work.friction_record_err": ("<=", 2.0 ** -20),
-               "force.linked_after_pull": ("<=", 0.0), "force.bonded_twice": (">=", 1.0),
-               "force.linked_end": ("<=", 0.0),
+               "force.linked_after_pull": ("<=", 0.015625), "force.bonded_twice": (">=", 1.0),
+               "force.linked_end": ("<=", 0.015625),
                "stress_free.shift_err": ("in", (-0.0625, 0.0625)),
                "force.energy_residual": ("in", (-0.0078125, 0.0078125)),
                "stress_free.energy_residual": ("in", (-0.03125, 0.03125))}

@@ -469,12 +469,12 @@ def _touch(b, stt, broke, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, b
     if broke:  # (_breaks wrote the elastic energy before the break)
         brk[b, BR_E] = brk[b, BR_E] - st * (sc * sc / k_n + tc * tc / k_t) * 0.5
     elif ftab[f, FT_BOND] > 0.0:
-        _bond_test(b, f, sc, tc, dr * rinv, dfr, k_n, k_t, st, status, ftab, brk, tnow)
+        _bond_test(b, f, sc, tc, dr * rinv, dfr, (k_n, k_t, st), status, ftab, brk, tnow)
     return sc, tc
 
 
 @njit
-def _bond_test(b, f, sc, tc, deps, dfr, k_n, k_t, st, status, ftab, brk, tnow):
+def _bond_test(b, f, sc, tc, deps, dfr, kks, status, ftab, brk, tnow):
     """The bonding criterion (:mod:`scene.bonding`) of unlinked pair b (row ``f`` of ``ftab``) after
     its contact law gave (``sc``, ``tc``) this step: updates its pair strain (``deps`` = dr / r of
     this step, summed while it touches, reset apart) and its friction work per face area (``dfr``,
@@ -484,7 +484,9 @@ def _bond_test(b, f, sc, tc, deps, dfr, k_n, k_t, st, status, ftab, brk, tnow):
     work ``>= threshold`` (friction work). A bonding is recorded (time, count; the elastic energy
     ``S (sc^2 / k_n + tc^2 / k_t) / 2`` released where the new bond starts stress-free) and the
     pair's strain and work restart; the caller (:func:`_pair`) sets the new bond's stresses. A
-    separate call, not inlined: only pairs with a bonding criterion reach it."""
+    separate call, not inlined: only pairs with a bonding criterion reach it. ``kks`` = (k_n, k_t,
+    S): the pair's stiffnesses and face area."""
+    k_n, k_t, st = kks
     if not sc < 0.0:  # (apart: no bonding; the approach restarts when it touches again)
         brk[b, BR_EPS] = 0.0
         return

@@ -96,6 +96,11 @@ QE_SCALE = 0.0
 MOMENT_TO_FACE = True
 #: smallest eigenvalue of T_i / V below which the volumetric gradient also uses the face
 SINGULAR = 0.05
+#: smallest eigenvalue of the closed cell's T_e / V below which the cell is degenerate (its bonds and
+#: face span one direction: an element on an asperity's tip with one bond, its face opposite; seen on
+#: the self-affine surfaces of benchmarks/friction_pair.py, where inverting T_e failed): SINGULAR V is
+#: added to T_e on both axes, so that the cell's stress stays finite
+DEGENERATE = 1e-6
 #: smallest eigenvalue of T_i / V over the bonds to an element's own material for which an
 #: element next to a material interface fits its gradient to those bonds alone (below it, a cell
 #: with too few neighbours of its own material, all its bonds; see the module docstring)
@@ -168,6 +173,9 @@ def build_surface(packing, thickness, V, Keff, enabled=True, mat_id=None, suppor
     qe = np.divide(np.maximum(2.0 * V[clist] - tr, 0.0), La, out=np.zeros_like(La), where=La > 0)
     qe *= np.where(weak, 1.0, QE_SCALE)
     Te = Tc + (qe * La)[:, None, None] * ne[:, :, None] * ne[:, None, :]
+    if len(clist):  # (a cell whose bonds and face span one direction only: an isotropic SINGULAR V added)
+        deg = np.linalg.eigvalsh(Te / V[clist, None, None])[:, 0] < DEGENERATE
+        Te[deg] += (SINGULAR * V[clist][deg])[:, None, None] * np.eye(2)
     tinv = _sym_inv(Te)
     # the moment the slaved rotation leaves unbalanced goes to the external face (see the module
     # docstring): C = sym(p (x) u), p = Te^-1 n_e, u = (p_y, -p_x) / |p|^2; 0 on closed cells
