@@ -315,6 +315,14 @@ def _holds(b, sig, tau, rb, i, j, fstr):
 
 
 @njit(inline="always")
+def _slip_dissipation(st, t_old, tc, dsl):
+    """The friction dissipation (J) of a step that slips by ``dsl`` (m) while carrying ``tc``: the
+    carried stress, trapezoid with last step's ``t_old``, times the slip, on face area ``st``
+    (as the bond work counts it; Coulomb and rate-and-state, bonds and the broad phase)."""
+    return st * 0.5 * (t_old + tc) * (dsl if tc > 0.0 else -dsl)
+
+
+@njit(inline="always")
 def _coulomb(t_tr, sig, mus, muk, slipping, kt, t_old, st):
     """Coulomb friction on a touching pair (normal stress ``sig`` < 0, tangential spring ``kt``,
     face area ``st``) given its trial tangential stress ``t_tr``: capped at mu_s |sig| to start
@@ -326,7 +334,7 @@ def _coulomb(t_tr, sig, mus, muk, slipping, kt, t_old, st):
         capk = muk * (-sig)
         tc = capk if t_tr > 0.0 else -capk
         dsl = (abs(t_tr) - capk) / kt
-        return tc, dsl, st * 0.5 * (t_old + tc) * (dsl if tc > 0.0 else -dsl), True
+        return tc, dsl, _slip_dissipation(st, t_old, tc, dsl), True
     return t_tr, 0.0, 0.0, False
 
 
@@ -455,7 +463,7 @@ def _touch(b, stt, broke, s_new, t_new, k_n, k_t, st, status, fid, fstr, ftab, b
             tc, dsl, thn = _rate_state(t_new, -sc, k_t, 1.0 / ftab[f, FT_IDT], brk[b, BR_THETA], ftab[f, FT_A],
                                        ftab[f, FT_B], ftab[f, FT_DC], ftab[f, FT_V0], ftab[f, FT_MU0], law > 1.5)
             brk[b, BR_THETA] = thn
-            dfr = st * 0.5 * (t_old + tc) * (dsl if tc > 0.0 else -dsl)
+            dfr = _slip_dissipation(st, t_old, tc, dsl)
             slips = dsl > 0.0
         else:
             tc, dsl, dfr, slips = _coulomb(t_new, sc, ftab[f, 5], ftab[f, 6], stt == SLIP, k_t, t_old, st)
@@ -804,7 +812,7 @@ def contacts(kin, ct, shear_scale, track_work):
                                            ctab[f, CF_B], ctab[f, CF_DC], ctab[f, CF_V0], ctab[f, CF_MU0],
                                            ctab[f, CF_LAW] > 1.5)
                 cst[c, CS_THETA] = thn
-                dfr = St * 0.5 * (t_old + tc) * (dsl if tc > 0.0 else -dsl)
+                dfr = _slip_dissipation(St, t_old, tc, dsl)
                 slips = dsl > 0.0
             else:
                 tc, dsl, dfr, slips = _coulomb(t_tr, sig, ctab[f, CF_MUS], ctab[f, CF_MUK], code == CT_SLIP, kt,
