@@ -224,18 +224,21 @@ def cracks(sim) -> dict:
                                          "energy", "state")}
     b = np.flatnonzero(s.brk[:, BR_T] >= 0.0)
     b = b[np.argsort(s.brk[b, BR_T], kind="stable")]
-    x = s.kin[:, :2]
-    i, j = p.bi[b], p.bj[b]
     n = s.bf[b, 0:2]
-    dx = x[j] - x[i]
-    r = np.linalg.norm(dx, axis=1)
-    if sim.model.periodic:  # (the image of j: along the bond normal at its current length)
-        r = s.bst[b, 0]
-        dx = n * r[:, None]
-    c = x[i] + dx * (p.qi[b] / (p.qi[b] + p.qj[b]))[:, None]
+    c = _contact_point(sim, b)
     return dict(bond=b, time=s.brk[b, BR_T], x=c[:, 0], y=c[:, 1], nx=n[:, 0], ny=n[:, 1],
                 half_length=0.5 * p.S[b], mode=s.brk[b, BR_MODE].astype(int), value=s.brk[b, BR_VAL],
                 energy=s.brk[b, BR_E], state=s.status[b].astype(int))
+
+
+def _contact_point(sim, b):
+    """The contact points (B, 2), m, of bonds ``b`` now: on the line of centres at q_i / (q_i + q_j)
+    from i (periodic cells: j's image along the bond normal at its current length)."""
+    s, p = sim.state, sim.packing
+    x = s.kin[:, :2]
+    i, j = p.bi[b], p.bj[b]
+    dx = s.bf[b, 0:2] * s.bst[b, 0:1] if sim.model.periodic else x[j] - x[i]
+    return x[i] + dx * (p.qi[b] / (p.qi[b] + p.qj[b]))[:, None]
 
 
 def touching(sim) -> dict:
@@ -286,16 +289,12 @@ def bondings(sim) -> dict:
     unlinked), ``value`` (the criterion's value when it last bonded: the compressive stress, Pa,
     the pair strain, or the friction work, J/m^2) and ``energy`` (J, released by stress-free
     bonding)."""
-    s, p = sim.state, sim.packing
+    s = sim.state
     if not sim.contacts:
         return {k: np.zeros(0) for k in ("bond", "time", "count", "x", "y", "state", "value", "energy")}
     b = np.flatnonzero(s.brk[:, BR_NB] > 0.0)
     b = b[np.argsort(s.brk[b, BR_TB], kind="stable")]
-    x = s.kin[:, :2]
-    i, j = p.bi[b], p.bj[b]
-    w = (p.qi[b] / (p.qi[b] + p.qj[b]))[:, None]
-    dx = s.bf[b, 0:2] * s.bst[b, 0:1] if sim.model.periodic else x[j] - x[i]
-    c = x[i] + dx * w
+    c = _contact_point(sim, b)
     return dict(bond=b, time=s.brk[b, BR_TB], count=s.brk[b, BR_NB].astype(int), x=c[:, 0], y=c[:, 1],
                 state=s.status[b].astype(int), value=s.brk[b, BR_BVAL], energy=s.brk[b, BR_EB])
 
