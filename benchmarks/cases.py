@@ -520,7 +520,8 @@ from . import cases_fracture  # noqa: E402, F401  (and the fracture and contact 
 from . import cases_brazilian  # noqa: E402, F401  (the Brazilian disc)
 from . import cases_energy  # noqa: E402, F401  (the fragmenting disc's energy account)
 from . import cases_friction  # noqa: E402, F401  (rate-and-state friction)
-from . import cases_bonding  # noqa: E402, F401  (bonding of contacts last)
+from . import cases_bonding  # noqa: E402, F401  (bonding of contacts)
+from . import cases_friction_pair  # noqa: E402, F401  (the friction pair last)
 # isort: on
 
 if __name__ == "__main__":   # python -m benchmarks.cases NAME [--full|--tiny]

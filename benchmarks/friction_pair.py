@@ -1,41 +1,30 @@
-"""The friction pair (issue 14, acceptance 3; work in progress, not a verify case yet): a block with
-a rough lower surface pressed onto a base with the same rough upper surface and slid along it.
+"""The friction pair (issue 14, acceptance 3; the verify case ``friction-pair``,
+:mod:`benchmarks.cases_friction_pair`): a block with a rough lower surface pressed onto a base with
+the same rough upper surface and slid along it.
 
 * the profile (:func:`profile`): ``"flat"``, ``"sine"`` (amplitude A, wavelength lam) or
   ``"self-affine"`` (a random Fourier series from a seed: wavelengths from lam down to lam_min,
   spectral density ~ q^-(1 + 2 H), H the Hurst exponent, rescaled to the rms amplitude A);
-* the scene (:func:`friction_pair_scene`): the block (``block``, Lk long, Hk high) on the left of
-  the base (``base``, long enough for the slip), an unlinked interface with Coulomb (or
-  rate-and-state) friction, both materials breakable, optional bonding (the third body), the
-  block pressed by its weight (gravity sigma_n / (rho Hk)), its top driven at V after a hold, the
-  base's bottom fixed, ``dem.contacts = "all"`` (pairs that meet after sliding past each other);
-* the measures (:func:`friction_pair_run`, sampled against the slip): mu from the drive's
-  reaction over the block's weight, and from the interface's contacts (tangential over normal
-  force), the real contact length (the faces of the touching contacts between the two
-  materials), wear (:func:`detached`: clusters of linked elements attached to neither body, their
-  number and sizes), the bonded pairs, the energy account and a digest of the final state (the
-  run repeats bit for bit).
+* the scene (:func:`friction_pair_scene`, :func:`friction_pair_spec`): the block (``block``, Lk
+  long, Hk high) on the left of the base (``base``, long enough for the slip), an unlinked
+  interface with Coulomb friction mu (the materials' own broken pairs too), both materials
+  breakable (HMH), optional bonding of the interface or of both materials (the third body); the
+  block's top pressed by sigma_n (a traction) and driven at V (a velocity), both ramped on over
+  t_hold; the base's bottom fixed; ``dem.contacts = "all"`` (pairs that meet after sliding past
+  each other) and ``dem.contact_shape = "cells"`` (square cells: a flat interface stays flat as it
+  slides, :mod:`dem.contacts`). The interface and the block's front lie half a spacing off the
+  lattice (an element centred on the interface was a step the block ran into);
+* the measures (:func:`friction_pair_run`, sampled against the slip, the top's mean displacement):
+  mu from the drive's reaction over sigma_n Lk, and from the interface's contacts (tangential over
+  normal force), the real contact length (the faces the touching contacts between the two
+  materials share), wear (:func:`detached`: clusters of linked elements attached to neither body,
+  their number and sizes), the bonded pairs, the energy account and a digest of the final state
+  (the run repeats bit for bit); :func:`summarise`, :func:`figure`, :func:`contact_zone` and
+  :func:`render_zone` (the pyvista picture), :func:`speed_ratio` (acceptance 5).
 
-**What is measured so far (2026-12-22, ``python -m benchmarks.friction_pair 3``; the
-acceptance is not met):** over 3 wavelengths of 8 mm (d = 2 mm, 423 elements, mu = 0.3,
-sigma_n = 10 MPa, V = 1 m/s, local damping 0.7), last 70 % of the slip:
-
-* flat: the drive's mu swings from -0.36 to 1.29 about a mean of 0.21; the contacts' tangential
-  over normal force is 0.106; their faces add up to 1.28 of the block's length; 71 bonds break
-  (HMH 200 MPa against 3 MPa of shear) and 33 clusters (35 elements) come loose;
-* sine (A = d): mu -0.11 to 1.12, mean 0.36; contacts 0.039; contact length 0.68; 36 broken,
-  22 clusters (29 elements);
-* self-affine (H = 0.8, seed 1): blows up at 9.2 ms (2.3 wavelengths);
-* the energy account closes (residual 0.24 % / 0.03 % of the work); the cost per element-step is
-  1.22-1.27x the same elements' plain fracture step (8.1-8.5e6 against 1.03e7 element-steps/s,
-  :func:`speed_ratio`, one call, while CI ran beside it).
-
-Measured causes: (1) an unlinked pair of the bond list touches across a flat face of no finite
-extent (``dem.kernels._pair``), so after sliding past each other two elements can still hold
-each other up; (2) the broad phase's pairs are discs, and a row of discs slid over another rises
-and falls by 0.134 d every d (the block bounces on the lattice). The acceptance's "mean mu of a
-smooth interface within 1 %" needs a contact model for sliding past the packing's spacing; the
-strict xfail in ``tests/test_friction_pair.py`` holds the failure.
+``python -m benchmarks.friction_pair --n-lam 100 --V 3 --set '{"Hb_d": 4}' --out DIR`` runs the
+long slides and writes the summaries, series, figure and pictures. Measured figures:
+docs/verification.md (friction pair).
 """
 from __future__ import annotations
 
@@ -48,7 +37,8 @@ import numpy as np
 #: wavelength and amplitude in d; the blocks' size in wavelengths / d; friction, normal stress, Pa;
 #: the drive's rate, m/s, after a hold of t_hold s)
 FP = dict(E=70e9, nu=0.25, rho=2500.0, sigma_c=200e6, d=0.002, lam_d=4.0, amp_d=1.0, hurst=0.8, lam_min_d=2.0,
-          seed=1, Lk_lam=6.0, Hk_d=6.0, Hb_d=6.0, mu=0.3, sigma_n=10e6, V=1.0, t_hold=3e-4, damping=0.7)
+          seed=1, Lk_lam=6.0, Hk_d=6.0, Hb_d=6.0, mu=0.3, sigma_n=10e6, V=1.0, t_hold=3e-4, damping=0.7,
+          surface="closed")
 
 
 def profile(kind, x, lam, amp, hurst=0.8, lam_min=None, seed=1):
@@ -74,16 +64,26 @@ def profile(kind, x, lam, amp, hurst=0.8, lam_min=None, seed=1):
     return amp * y / rms
 
 
-def friction_pair_scene(n_lam=3.0, kind="sine", p=None, bonding=None, contacts="all"):
+def friction_pair_scene(n_lam=3.0, kind="sine", p=None, bonding=None, contacts="all", shape="cells", third_body=None):
     """The scene (module docstring) for a slip of ``n_lam`` wavelengths, and its parameters. The
     base is Lk + n_lam lam + 2 d long; the profile runs along the whole base (periodic in lam).
     ``bonding``: a bonding table for the interface (:mod:`scene.bonding`), None for none."""
     from scene.scene import scene_from_dict
 
+    spec, p = friction_pair_spec(n_lam, kind, p, bonding, contacts, shape, third_body)
+    return scene_from_dict(spec), p
+
+
+def friction_pair_spec(n_lam=3.0, kind="sine", p=None, bonding=None, contacts="all", shape="cells", third_body=None):
+    """The scene's dictionary (:func:`friction_pair_scene`) and its parameters. ``third_body``: a
+    bonding table for both materials (their broken pairs bond again: worn cells pressed back onto a
+    surface stick to it, the third body), None for none."""
     p = dict(FP, **(p or {}))
     d = p["d"]
     lam, amp = p["lam_d"] * d, p["amp_d"] * d
-    Lk, Hk, Hb = p["Lk_lam"] * lam, p["Hk_d"] * d, p["Hb_d"] * d
+    # (the interface and the block's front half a spacing off the lattice's rows and columns, which
+    # start on the outline's lower left corner: no element centre lies on them)
+    Lk, Hk, Hb = p["Lk_lam"] * lam - 0.5 * d, p["Hk_d"] * d, (p["Hb_d"] - 0.5) * d
     Lb = Lk + n_lam * lam + 2.0 * d
     xs = np.linspace(0.0, Lb, int(round(Lb / (0.25 * d))) + 1)
     ys = Hb + profile(kind, xs, lam, amp, p["hurst"], p["lam_min_d"] * d, p["seed"])
@@ -93,25 +93,29 @@ def friction_pair_scene(n_lam=3.0, kind="sine", p=None, bonding=None, contacts="
     names = ["bottom", "right"] + [f"track{k}" for k in range(len(back))] + ["front", "top", "back"]
     block = [(float(x), float(y)) for x, y in zip(xs, ys) if x < Lk - 1e-12] + [(Lk, yk), (Lk, Hb + Hk),
                                                                              (0.0, Hb + Hk)]
-    mat = dict(rho=p["rho"], E=p["E"], nu=p["nu"], fracture={"criterion": "hmh", "sigma_c": p["sigma_c"]})
+    mat = dict(rho=p["rho"], E=p["E"], nu=p["nu"], fracture={"criterion": "hmh", "sigma_c": p["sigma_c"]},
+               friction=p["mu"])
+    if third_body is not None:
+        mat["bonding"] = dict(third_body)
     t_slide = n_lam * lam / p["V"]
     itf = {"materials": ["base", "block"], "state": "unlinked", "friction": p["mu"]}
     if bonding is not None:
         itf["bonding"] = dict(bonding)
-    sc = scene_from_dict({
+    spec = {
         "scene": {"name": f"friction-pair-{kind}"},
-        "physics": {"plane": "strain", "fracture": True, "gravity": [0.0, -p["sigma_n"] / (p["rho"] * Hk)]},
+        "physics": {"plane": "strain", "fracture": True},
         "materials": [dict(name="base", **mat), dict(name="block", **mat)],
         "interfaces": [itf],
         "geometry": {"kind": "polygon", "vertices": [list(v) for v in verts], "edge_names": names,
                      "material": "base"},
         "regions": [{"name": "block", "material": "block", "kind": "polygon", "vertices": [list(v) for v in block]}],
-        "bc": [{"part": "bottom", "kind": "fixed"}, {"part": "top", "kind": "displacement", "ux": n_lam * lam}],
-        "loading": {"programme": [["hold", p["t_hold"]], ["ramp", t_slide, 1.0]]},
+        "bc": [{"part": "bottom", "kind": "fixed"}, {"part": "top", "kind": "velocity", "vx": p["V"]},
+               {"part": "top", "kind": "traction", "ty": -p["sigma_n"]}],
+        "loading": {"programme": [["ramp", p["t_hold"], 1.0], ["hold", t_slide]]},
         "dem": {"packing": "square", "spacing": d, "damping": "local", "damping_coefficient": p["damping"],
-                "settle": False, "surface": "closed", "contacts": contacts},
-    })
-    return sc, dict(p, lam=lam, amp=amp, Lk=Lk, Hk=Hk, Lb=Lb, t_end=p["t_hold"] + t_slide, n_lam=n_lam)
+                "settle": False, "surface": p["surface"], "contacts": contacts, "contact_shape": shape},
+    }
+    return spec, dict(p, lam=lam, amp=amp, Lk=Lk, Hk=Hk, Lb=Lb, t_end=p["t_hold"] + t_slide, n_lam=n_lam)
 
 
 def detached(sim, anchors) -> np.ndarray:
@@ -141,7 +145,7 @@ def digest(sim) -> str:
     return h.hexdigest()
 
 
-def friction_pair_run(n_lam=3.0, kind="sine", p=None, bonding=None, samples=300):
+def friction_pair_run(n_lam=3.0, kind="sine", p=None, bonding=None, samples=300, shape="cells", third_body=None):
     """Run :func:`friction_pair_scene` and sample, against the slip (the drive's displacement, m):
     ``mu_drive`` (the drive's tangential reaction over the block's weight sigma_n Lk),
     ``mu_contacts`` (the interface's contacts: tangential over normal force), ``contact_length``
@@ -154,10 +158,12 @@ def friction_pair_run(n_lam=3.0, kind="sine", p=None, bonding=None, samples=300)
     from dem.fracture import bondings, touching
     from dem.simulation import Simulation
 
-    sc, p = friction_pair_scene(n_lam, kind, p, bonding)
+    sc, p = friction_pair_scene(n_lam, kind, p, bonding, shape=shape, third_body=third_body)
     sim = Simulation(sc)
     mid = sim.model.mat_id
     anchors = np.r_[sim.bc.parts["bottom"], sim.bc.parts["top"]]
+    top = sim.bc.parts["top"]
+    x0 = sim.packing.x[top, 0]
     thick = float(sim.model.thickness)
     chunk = max(1, int(p["t_end"] / sim.dt / samples))
     rows, t0 = [], time.perf_counter()
@@ -167,15 +173,16 @@ def friction_pair_run(n_lam=3.0, kind="sine", p=None, bonding=None, samples=300)
         cross = mid[c["i"]] != mid[c["j"]]
         N = -float(c["normal"][cross].sum())
         S = _faces(sim, c)[cross]
-        rows.append((sim.state.t, float(sc.loading.factor(sim.state.t)) * p["n_lam"] * p["lam"],
+        rows.append((sim.state.t, float(np.mean(sim.state.kin[top, 0] - x0)),
                      float(sim.reaction("top")[0]) / (p["sigma_n"] * p["Lk"] * thick),
                      abs(float(c["tangential"][cross].sum())) / N if N > 0 else 0.0,
-                     float(S.sum()) / thick / p["Lk"], float(len(bondings(sim)["bond"]))))
+                     float(S.sum()) / thick / p["Lk"], float(len(bondings(sim)["bond"])),
+                     float(detached(sim, anchors).sum())))
     wall = time.perf_counter() - t0
     a = np.array(rows)
     wear = detached(sim, anchors)
     return dict(t=a[:, 0], slip=a[:, 1], mu_drive=a[:, 2], mu_contacts=a[:, 3], contact_length=a[:, 4],
-                bonded=a[:, 5], wear=wear, energy=sim.energy_balance(), digest=digest(sim), p=p, sim=sim,
+                bonded=a[:, 5], worn=a[:, 6], wear=wear, energy=sim.energy_balance(), digest=digest(sim), p=p, sim=sim,
                 speed=sim.n * sim.state.step / wall)
 
 
@@ -183,7 +190,9 @@ def _faces(sim, c):
     """The face areas (m^2) of the contacts ``c`` (:func:`dem.fracture.touching`): a bond's S, a
     broad-phase contact's S_ij."""
     from dem.contacts import CC_ST
+    from dem.fracture import face_fraction
     from dem.model import BC_ST
+    from dem.state import CS_PHI
 
     out = np.zeros(len(c["i"]))
     kb = c["kind"] == 0
@@ -191,13 +200,13 @@ def _faces(sim, c):
         key = sim.packing.bi.astype(np.int64) * sim.n + sim.packing.bj
         ii, jj = np.minimum(c["i"][kb], c["j"][kb]), np.maximum(c["i"][kb], c["j"][kb])
         b = np.searchsorted(key, ii * sim.n + jj)
-        out[kb] = sim.model.bcon[b, BC_ST]
+        out[kb] = sim.model.bcon[b, BC_ST] * face_fraction(sim)[b]
     kc = ~kb
     if kc.any():
         pr = sim.state.cpair
         key = pr[:, 0] * sim.n + pr[:, 1]
         k = np.searchsorted(key, c["i"][kc] * sim.n + c["j"][kc])
-        out[kc] = sim.broad.bundle.con[k, CC_ST]
+        out[kc] = sim.broad.bundle.con[k, CC_ST] * sim.state.cst[k, CS_PHI]
     return out
 
 
@@ -213,7 +222,7 @@ def speed_ratio(n_lam=3.0, kind="sine", steps=20000, p=None):
     sc, q = friction_pair_scene(n_lam, kind, p)
     sim = Simulation(sc)
     sim.advance(int(0.5 * q["t_end"] / sim.dt))
-    plain, _ = friction_pair_scene(n_lam, kind, dict(p or {}, V=1e-9), contacts="bonds")
+    plain, _ = friction_pair_scene(n_lam, kind, dict(p or {}, V=1e-9), contacts="bonds", shape="discs")
     ref = Simulation(plain)
     ref.advance(100)
     out = []
@@ -224,23 +233,156 @@ def speed_ratio(n_lam=3.0, kind="sine", steps=20000, p=None):
     return out[1] / out[0], out[0], out[1]
 
 
-if __name__ == "__main__":  # python -m benchmarks.friction_pair [n_lam]: the three profiles, then the speed
-    import json
-    import sys
+SERIES = ("slip", "mu_drive", "mu_contacts", "contact_length", "bonded", "worn")
 
-    n = float(sys.argv[1]) if len(sys.argv) > 1 else 3.0
-    res = {}
-    for kind in ("flat", "sine", "self-affine"):
-        r = friction_pair_run(n, kind)
-        sel = r["slip"] > 0.3 * r["slip"].max()
-        e = r["energy"]
-        res[kind] = dict(mu_drive_mean=float(r["mu_drive"][sel].mean()), mu_drive_min=float(r["mu_drive"][sel].min()),
-                         mu_drive_max=float(r["mu_drive"][sel].max()),
-                         mu_contacts_mean=float(r["mu_contacts"][sel].mean()),
-                         contact_length_mean=float(r["contact_length"][sel].mean()),
-                         detached=len(r["wear"]), detached_elements=int(r["wear"].sum()),
-                         broken=int((r["sim"].state.brk[:, 0] >= 0).sum()),
-                         energy_residual=e["residual"] / e["external"], elements=r["sim"].n, speed=r["speed"])
+
+def summarise(r, tail=0.3) -> dict:
+    """The figures of a run (:func:`friction_pair_run`) over the slip past ``tail`` of its end:
+    the drive's mu (mean, min, max), the contacts' mu, the contact length, wear, broken and bonded
+    pairs, the energy account as fractions of the work, the speed."""
+    sel = r["slip"] > tail * r["slip"].max()
+    e, sim = r["energy"], r["sim"]
+    w = e["external"]
+    return dict(kind=r["p"].get("kind"), n_lam=r["p"]["n_lam"], elements=sim.n, steps=int(sim.state.step),
+                slip_m=float(r["slip"][-1]), mu=r["p"]["mu"], V=r["p"]["V"],
+                mu_drive_mean=float(r["mu_drive"][sel].mean()), mu_drive_min=float(r["mu_drive"][sel].min()),
+                mu_drive_max=float(r["mu_drive"][sel].max()), mu_contacts_mean=float(r["mu_contacts"][sel].mean()),
+                contact_length_mean=float(r["contact_length"][sel].mean()), detached=len(r["wear"]),
+                detached_elements=int(r["wear"].sum()), largest_particle=int(r["wear"][0]) if len(r["wear"]) else 0,
+                broken=int((sim.state.brk[:, 0] >= 0).sum()), bonded=int(r["bonded"][-1]),
+                energy={k: float(v) / w for k, v in e.items() if k != "external"}, work_J=float(w),
+                speed=float(r["speed"]), digest=r["digest"])
+
+
+def figure(runs, path):
+    """Against the slip (in wavelengths), per run: the drive's and the contacts' mu, the contact
+    length (fraction of the block's length) and wear (detached elements): one PNG (Agg)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for name, r in runs.items():
+        x = r["slip"] / r["p"]["lam"]
+        ax[0].plot(x, r["mu_drive"], lw=0.8, label=f"{name}: drive")
+        ax[0].plot(x, r["mu_contacts"], lw=0.8, ls="--", label=f"{name}: contacts")
+        ax[1].plot(x, r["contact_length"], lw=0.8, label=name)
+        ax[2].plot(x, r["worn"], lw=0.8, label=name)
+    mu = next(iter(runs.values()))["p"]["mu"]
+    ax[0].axhline(mu, color="k", lw=0.5)
+    ax[0].set_ylabel("friction coefficient")
+    ax[1].set_ylabel("contact length / block length")
+    ax[2].set_ylabel("detached elements")
+    ax[2].set_xlabel("slip (asperity wavelengths)")
+    for a in ax:
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def contact_zone(sim, p, window=2.0) -> dict:
+    """The contact zone at the block's front (``window`` wavelengths either side, 4 d about the
+    interface) as arrays: ``zone_x`` (element centres, m), ``zone_v`` (material id + damage: 0..1
+    the base, 1..2 the block), ``zone_seg`` (the touching contacts' end points x_i, y_i, x_j, y_j)
+    and ``zone_fn`` (their compressive normal force per metre of thickness, N/m; the corners of
+    square cells pressed together by the body's strain, below 1e-3 of the largest, left out)."""
+    from dem.fracture import damage, touching
+
+    x = sim.state.x
+    front = float(x[sim.bc.parts["top"], 0].max())
+    zone = (np.abs(x[:, 0] - front) < window * p["lam"]) & (np.abs(x[:, 1] - p["Hb_d"] * p["d"]) < 4 * p["d"])
+    c = touching(sim)
+    fn = -c["normal"] / float(sim.model.thickness)
+    on = zone[c["i"]] & zone[c["j"]] & (fn > 1e-3 * max(float(fn.max(initial=0.0)), 1e-300))
+    return dict(zone_x=x[zone].copy(), zone_v=(sim.model.mat_id + damage(sim))[zone].astype(float),
+                zone_seg=np.column_stack([x[c["i"][on]], x[c["j"][on]]]), zone_fn=fn[on])
+
+
+def render_zone(z, title=""):
+    """A pyvista off-screen image (RGB array) of :func:`contact_zone`'s arrays: the elements coloured
+    by material and damage, the contacts as lines coloured by their normal force."""
+    try:  # (silence VTK's "bad X server connection" chatter: off-screen rendering needs no X)
+        from vtkmodules.vtkCommonCore import vtkLogger, vtkObject
+
+        vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
+        vtkObject.GlobalWarningDisplayOff()
+    except Exception:
+        pass
+    import pyvista as pv
+
+    pv.OFF_SCREEN = True
+    pl = pv.Plotter(off_screen=True, window_size=(1200, 500))
+    cloud = pv.PolyData(np.column_stack([z["zone_x"], np.zeros(len(z["zone_x"]))]))
+    cloud["material + damage"] = z["zone_v"]
+    pl.add_mesh(cloud, scalars="material + damage", point_size=14, render_points_as_spheres=True, cmap="coolwarm",
+                clim=(0.0, 2.0), scalar_bar_args=dict(position_x=0.05, position_y=0.88, width=0.4))
+    m = len(z["zone_fn"])
+    if m:
+        pts = np.zeros((2 * m, 3))
+        pts[0::2, :2], pts[1::2, :2] = z["zone_seg"][:, :2], z["zone_seg"][:, 2:]
+        lines = np.hstack([np.full((m, 1), 2), np.arange(2 * m).reshape(-1, 2)]).ravel()
+        seg = pv.PolyData(pts, lines=lines)
+        seg["normal force (N/m)"] = z["zone_fn"]
+        pl.add_mesh(seg, scalars="normal force (N/m)", line_width=4, cmap="viridis",
+                    scalar_bar_args=dict(position_x=0.55, position_y=0.88, width=0.4, fmt="%.2e"))
+    if title:
+        pl.add_text(title, font_size=9)
+    pl.view_xy()
+    img = pl.screenshot(return_img=True)
+    pl.close()
+    return img
+
+
+def picture(sim, path, p, window=2.0):
+    """:func:`render_zone` of :func:`contact_zone` written to ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.imsave(str(path), render_zone(contact_zone(sim, p, window)))
+
+
+def main(argv=None) -> int:
+    """``python -m benchmarks.friction_pair [--n-lam N] [--V m/s] [--kinds flat sine ...] [--out DIR]``:
+    the runs, their summaries (JSON), the series (JSON), the figure and the pictures, then the
+    speed ratio against the plain fracture step (one call)."""
+    import argparse
+    import json
+    from pathlib import Path
+
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.friction_pair")
+    ap.add_argument("--n-lam", type=float, default=3.0, help="slip in asperity wavelengths")
+    ap.add_argument("--V", type=float, default=FP["V"], help="the drive's rate, m/s")
+    ap.add_argument("--kinds", nargs="+", default=["flat", "sine", "self-affine"])
+    ap.add_argument("--samples", type=int, default=400)
+    ap.add_argument("--out", default="friction-pair-out")
+    ap.add_argument("--no-speed", action="store_true")
+    ap.add_argument("--set", default="{}", help="JSON of parameters to change (FP), e.g. '{\"Hb_d\": 4}'")
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs, res = {}, {}
+    for kind in a.kinds:
+        r = friction_pair_run(a.n_lam, kind, dict(json.loads(a.set), V=a.V), samples=a.samples)
+        r["p"]["kind"] = kind
+        runs[kind], res[kind] = r, summarise(r)
         print(kind, json.dumps(res[kind]), flush=True)
-    ratio, a, b = speed_ratio(n)
-    print(json.dumps(dict(ratio=ratio, pair_speed=a, plain_speed=b)))
+        (out / f"{kind}_series.json").write_text(json.dumps({k: r[k].tolist() for k in SERIES}))
+        try:
+            picture(r["sim"], out / f"{kind}_contact_zone.png", r["p"])
+        except Exception as e:  # (no off-screen rendering here: the rest stands)
+            print(f"picture skipped: {type(e).__name__}: {e}")
+    figure(runs, out / "friction_pair.png")
+    if not a.no_speed:
+        ratio, pa, pb = speed_ratio(min(a.n_lam, 3.0))
+        res["speed"] = dict(ratio=ratio, pair_element_steps_per_s=pa, plain_element_steps_per_s=pb)
+        print(json.dumps(res["speed"]))
+    (out / "summary.json").write_text(json.dumps(res, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -269,7 +269,7 @@ class Case:
 #: in its registration order) whichever module was imported first
 MODULE_ORDER = ("benchmarks.cases", "benchmarks.cases_plastic", "benchmarks.cases_fracture",
                 "benchmarks.cases_brazilian", "benchmarks.cases_energy", "benchmarks.cases_friction",
-                "benchmarks.cases_bonding")
+                "benchmarks.cases_bonding", "benchmarks.cases_friction_pair")
 
 
 def _rank(case):

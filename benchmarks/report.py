@@ -284,10 +284,58 @@ def fig_rate_state(a, c):
              "spring-slider's block rate")]
 
 
+def fig_friction_pair(a, c):
+    """``friction-pair``: the drive's and the contacts' mu, the contact length and wear against the
+    slip (wavelengths) for each surface; and the contact zone of the sine run at its end (pyvista
+    off-screen, matplotlib where it is unavailable or DEMFEM_NO_PYVISTA is set)."""
+    plt = _plt()
+    runs = [k[: -len("_slip")] for k in a if k.endswith("_slip")]
+    fp = c.get("params", {}).get("FP", {})
+    lam = fp.get("lam_d", 4.0) * fp.get("d", 0.002)
+    fig, axs = plt.subplots(3, 1, figsize=(8.4, 7.6), sharex=True)
+    for r in runs:
+        x = a[f"{r}_slip"] / lam
+        axs[0].plot(x, a[f"{r}_mu_drive"], lw=0.8, label=f"{r}: drive")
+        axs[0].plot(x, a[f"{r}_mu_contacts"], lw=0.8, ls="--", label=f"{r}: contacts")
+        axs[1].plot(x, a[f"{r}_contact_length"], lw=0.8, label=r)
+        axs[2].plot(x, a[f"{r}_worn"], lw=0.8, label=r)
+    if "mu" in fp:
+        axs[0].axhline(fp["mu"], color="k", lw=0.5)
+    axs[0].set_ylabel("friction coefficient"), axs[1].set_ylabel("contact length / block")
+    axs[2].set_ylabel("detached elements"), axs[2].set_xlabel("slip (asperity wavelengths)")
+    for ax in axs:
+        ax.legend(fontsize=7)
+    out = [(f"{c['name']}.png", _png(fig), f"{c['name']}: friction, contact length and wear against the slip")]
+    if "zone_x" in a:
+        z = {k: a[k] for k in ("zone_x", "zone_v", "zone_seg", "zone_fn")}
+        fig = plt.figure(figsize=(10, 4.2))
+        how = "matplotlib"
+        img = None
+        if not os.environ.get("DEMFEM_NO_PYVISTA"):
+            try:
+                from .friction_pair import render_zone
+
+                img, how = render_zone(z), "pyvista (off-screen)"
+            except Exception as e:  # (no GL: fall back)
+                how = f"matplotlib (pyvista unavailable: {type(e).__name__})"
+        if img is not None:
+            plt.imshow(img)
+            plt.axis("off")
+        else:
+            ax = fig.add_subplot(111)
+            for (x0, y0, x1, y1), f in zip(z["zone_seg"], z["zone_fn"]):
+                ax.plot([x0, x1], [y0, y1], color=plt.cm.viridis(f / max(z["zone_fn"].max(), 1e-300)), lw=2)
+            ax.scatter(z["zone_x"][:, 0], z["zone_x"][:, 1], c=z["zone_v"], cmap="coolwarm", vmin=0, vmax=2, s=30)
+            ax.set_aspect("equal")
+        out.append((f"{c['name']}_zone.png", _png(fig), f"{c['name']}: the sine run's contact zone at its end "
+                    f"(elements by material + damage, contacts by normal force; {how})"))
+    return out
+
+
 FIGS = {"plastic-hole": fig_plastic_hole, "plastic-inclusion": fig_plastic_inclusion, "isotropy": fig_isotropy,
         "poisson-range": fig_poisson, "lame": fig_lame, "kirsch": fig_kirsch,
         "inclusion": fig_inclusion, "hole-initiation": fig_cracks, "brazilian": fig_cracks,
-        "energy-balance": fig_energy, "rate-state": fig_rate_state}
+        "energy-balance": fig_energy, "rate-state": fig_rate_state, "friction-pair": fig_friction_pair}
 
 
 def field_maps(name, a):

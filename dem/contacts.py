@@ -26,11 +26,26 @@ plate - touch through the contact list built here:
   rate-and-state, as in :func:`dem.kernels._contact`, and the normal motion is damped where
   ``dem.contact_damping`` asks. Contact forces, their moments and their share ``q n (x) f`` of the
   average stress (5) enter the element pass.
+* **Square cells** (``dem.contact_shape = "cells"``, square packings): a disc slid over a row of
+  discs rises and falls by 0.134 d every d, so a flat interface of discs is rough at the packing's
+  spacing and its friction is not the law's (the friction pair, ``benchmarks/friction_pair.py``:
+  mu = 0.3 gave a mean of 0.21 with swings from -0.36 to 1.29). With cells the elements touch as
+  their square cells of side ``2 q`` (axes x and y: the cells do not turn): the overlaps
+  ``p_x = q_i + q_j - |dx|`` and ``p_y = q_i + q_j - |dy|`` must both be positive; the normal is
+  the axis of the smaller one, the gap minus that overlap, and the stress acts on the part of the
+  face the two cells share, ``St = t w phi`` with ``phi = min(p_other / w, 1)``, ``w = 2 min(q_i,
+  q_j)``. A cell slid along a flat row then shares ``w - s`` of its face with one neighbour and
+  ``s`` with the next: the normal stiffness of the row does not change as it slides. The unlinked
+  pairs of the bond list get the same finite face (``State.brk[:, BR_WINV]``, :func:`dem.kernels._pair`):
+  their faces overlap over ``1 - |offset along the face| / S``. The broad phase then searches
+  ``CELL_REACH q`` (the cells' corners). What it leaves out, of order the overlap over the face
+  width (1e-4 here): the tangential force of the shrinking overlap (the law is not exactly
+  conservative), the moment of a normal force off the face's centre.
 * **Broken bonds that came apart** (``SEPARATED``): at each rebuild their contact face is turned to
   the current line of centres and their normal history set to the gap along it (the bond's stiffness
   times ``r - r0``, r0 the bond's length at rest), so that a pair that was bonded and meets again
   after its elements rolled or turned touches where the two discs do, not across a face that no
-  longer faces the other element.
+  longer faces the other element (not with cells: those keep their faces).
 
 Pairs keep their tangential state, their last stresses and their rate-and-state friction state
 (``CS_THETA``, from the friction's theta0 when a pair enters the list; it is lost when the pair
@@ -58,10 +73,12 @@ from .state import (
     BF_NY,
     BR_NX,
     BR_NY,
+    BR_WINV,
     BS_SIG,
     CA_TRAVEL,
     CF_A,
     CF_B,
+    CF_CELL,
     CF_COLS,
     CF_DAMP,
     CF_DC,
@@ -72,6 +89,7 @@ from .state import (
     CF_V0,
     CS_CODE,
     CS_COLS,
+    CS_PHI,
     CS_THETA,
     CT_APART,
     SEPARATED,
@@ -85,13 +103,17 @@ from .state import (
 #: and ``lim``, half the skin (m). Without a broad phase: empty arrays and ``fc`` of no rows.
 Contacts = namedtuple("Contacts", ["pair", "row", "con", "cst", "ctab", "fc", "acc", "lim"])
 # con[c]: the pair's stiffness a (Pa/m), its touching distance q_i + q_j (m), face S t (m^2), q_i, q_j,
-# the critical-damping factor 2 sqrt(a S m*) / S (kg/(s m^2))
-CC_A, CC_R0, CC_ST, CC_QI, CC_QJ, CC_DAMP = range(6)
+# the critical-damping factor 2 sqrt(a S m*) / S (kg/(s m^2)), 1 / the smaller face's width 2 min(q_i, q_j)
+# (1/m; the cells' overlap, dem.contact_shape = "cells")
+CC_A, CC_R0, CC_ST, CC_QI, CC_QJ, CC_DAMP, CC_WINV = range(7)
+CC_COLS = 7
+#: the broad phase's search radius of square cells over their half-width q (corners: sqrt 2, with a margin)
+CELL_REACH = 1.5
 
 
 def empty(n=0):
     """The bundle of a scene without a broad phase."""
-    return Contacts(np.zeros((0, 2), np.int64), np.zeros(0, np.int32), np.zeros((0, 6)), np.zeros((0, CS_COLS)),
+    return Contacts(np.zeros((0, 2), np.int64), np.zeros(0, np.int32), np.zeros((0, CC_COLS)), np.zeros((0, CS_COLS)),
                     np.zeros((1, CF_COLS)), np.zeros((n, 6)), np.zeros(4), 0.0)
 
 
@@ -176,6 +198,7 @@ def friction_table(scene):
                 if fc.law == "rate-state":
                     r[CF_LAW], r[CF_A], r[CF_B], r[CF_DC], r[CF_V0] = fc.code, fc.a, fc.b, fc.Dc, fc.V0
                     r[CF_MU0], r[CF_TH0] = fc.mu0, fc.theta0
+    tab[:, CF_CELL] = 1.0 if scene.dem.contact_shape == "cells" else 0.0
     return tab
 
 
@@ -201,6 +224,8 @@ class ContactList:
         self.rad = 0.5 * near
         self.n_mat = len(sim.scene.materials)
         self.ctab = friction_table(sim.scene)
+        self.cells = sim.scene.dem.contact_shape == "cells"
+        self.reach = self.rad * (CELL_REACH if self.cells else 1.0)  # (the broad phase's radii)
         self.bond_key = p.bi.astype(np.int64) * p.n + p.bj  # (sorted: bonds are sorted by (i, j))
         self.fc = np.zeros((p.n, 6))
         self.hG = m.hG
@@ -222,10 +247,12 @@ class ContactList:
         if self.bundle is None or self.bundle.pair is not s.cpair:
             i, j = s.cpair[:, 0], s.cpair[:, 1]
             qi, qj = self.rad[i], self.rad[j]
-            St = 2.0 * m.thickness * np.minimum(qi, qj) / math.sqrt(3.0)
+            w = 2.0 * np.minimum(qi, qj)  # (the smaller face's width: the square cell's side)
+            St = m.thickness * w * (1.0 if self.cells else 1.0 / math.sqrt(3.0))
             a = 1.0 / (qi * self.hG[i] + qj * self.hG[j])
             ms = self.mass[i] * self.mass[j] / (self.mass[i] + self.mass[j])
-            con = np.ascontiguousarray(np.column_stack([a, qi + qj, St, qi, qj, 2.0 * np.sqrt(a * St * ms) / St]))
+            con = np.ascontiguousarray(np.column_stack([a, qi + qj, St, qi, qj, 2.0 * np.sqrt(a * St * ms) / St,
+                                                        1.0 / w]))
             row = (m.mat_id[i].astype(np.int64) * self.n_mat + m.mat_id[j]).astype(np.int32)
         else:
             con, row = self.bundle.con, self.bundle.row
@@ -240,7 +267,7 @@ class ContactList:
         t0 = time.perf_counter()
         s, p = self.sim.state, self.sim.packing
         x = s.kin[:, :2]
-        new = near_pairs(x, self.rad, self.skin)
+        new = near_pairs(x, self.reach, self.skin)
         key = new[:, 0] * p.n + new[:, 1]
         if len(self.bond_key):
             k = np.minimum(np.searchsorted(self.bond_key, key), len(self.bond_key) - 1)
@@ -264,7 +291,7 @@ class ContactList:
 
     def _reset_apart_bonds(self):
         s, m, p = self.sim.state, self.sim.model, self.sim.packing
-        b = np.flatnonzero(s.status == SEPARATED)
+        b = np.flatnonzero((s.status == SEPARATED) & (s.brk[:, BR_WINV] == 0.0))  # (cells keep their faces)
         if len(b) == 0:
             return
         d = s.kin[p.bj[b], :2] - s.kin[p.bi[b], :2]
@@ -279,7 +306,7 @@ class ContactList:
         s, b = self.sim.state, self.bundle
         if len(s.cst) == 0:
             return 0.0
-        a, St = b.con[:, CC_A], b.con[:, CC_ST]
+        a, St = b.con[:, CC_A], b.con[:, CC_ST] * s.cst[:, CS_PHI]
         ss = self.sim.model.shear_scale
         return float(0.5 * np.sum(St * (s.cst[:, 0] ** 2 / a + s.cst[:, 1] ** 2 / (ss * a))))
 

@@ -44,14 +44,18 @@ from .state import (
     BR_FRIC,
     BR_MODE,
     BR_NB,
+    BR_NX,
+    BR_NY,
     BR_SLIP,
     BR_T,
     BR_TB,
     BR_VAL,
+    BR_WINV,
     CA_DAMP,
     CA_FRIC,
     CA_SLIP,
     CS_CODE,
+    CS_PHI,
     CS_SIG,
     CS_TAU,
     FT_A,
@@ -259,12 +263,30 @@ def touching(sim) -> dict:
               np.zeros(len(b)))]
     c = np.flatnonzero(s.cst[:, CS_CODE] > 0) if len(s.cst) else np.zeros(0, int)
     if len(c):
-        St = sim.broad.bundle.con[c, CC_ST]
+        St = sim.broad.bundle.con[c, CC_ST] * s.cst[c, CS_PHI]
         parts.append((s.cpair[c, 0], s.cpair[c, 1], St * s.cst[c, CS_SIG], St * s.cst[c, CS_TAU],
                       s.cst[c, CS_CODE], np.ones(len(c))))
     cols = [np.concatenate([q[k] for q in parts]) for k in range(6)]
     return dict(i=cols[0].astype(np.int64), j=cols[1].astype(np.int64), normal=cols[2].astype(float),
                 tangential=cols[3].astype(float), state=cols[4].astype(float), kind=cols[5].astype(float))
+
+
+def face_fraction(sim) -> np.ndarray:
+    """Per bond, the fraction of its contact face that touches (``dem.contact_shape = "cells"``: an
+    unlinked pair's two faces overlap over ``1 - |offset along the face| / width``, at least 0, as
+    :func:`dem.kernels._pair` computes it, at the positions of the last bond pass, ``x - du``: those of
+    the pairs' stresses ``bst`` and forces ``bf``); 1 for linked pairs and for faces of no finite
+    extent ("discs")."""
+    s, p = sim.state, sim.packing
+    out = np.ones(p.n_bonds)
+    if not sim.contacts or not len(s.brk):
+        return out
+    b = np.flatnonzero((s.status != LINKED) & (s.brk[:, BR_WINV] > 0.0))
+    x = s.kin[:, :2] - s.kin[:, 2:4]
+    d = x[p.bj[b]] - x[p.bi[b]]
+    off = s.brk[b, BR_NX] * d[:, 1] - s.brk[b, BR_NY] * d[:, 0]
+    out[b] = np.maximum(1.0 - np.abs(off) * s.brk[b, BR_WINV], 0.0)
+    return out
 
 
 def energies(sim) -> dict:

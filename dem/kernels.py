@@ -89,6 +89,7 @@ from .state import (
     BR_THETA,
     BR_VAL,
     BR_WB,
+    BR_WINV,
     BS_R,
     BS_SIG,
     BS_TAU,
@@ -98,6 +99,7 @@ from .state import (
     CA_TRAVEL,
     CF_A,
     CF_B,
+    CF_CELL,
     CF_DAMP,
     CF_DC,
     CF_IDT,
@@ -107,6 +109,7 @@ from .state import (
     CF_MUS,
     CF_V0,
     CS_CODE,
+    CS_PHI,
     CS_SIG,
     CS_TAU,
     CS_THETA,
@@ -218,10 +221,12 @@ def _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, frac,
     are zero): (volumetric term, rotation increment) from the least-squares displacement
     gradient of the last step's increments, ``K_eff dG = sum_k du (x) w_k`` with
     ``w_k = adj_t[k, 0] n + adj_t[k, 1] t`` (du = du_nb - du_e, n the bond normal, t = (-ny, nx)):
-    ``K_eff tr dG`` and ``K_eff (dG_yx - dG_xy) / 2``. With ``frac`` a pair apart is left out
-    (the crack's opening is no strain of the cell; the weights stay those of the intact cell)."""
+    ``K_eff tr dG`` and ``K_eff (dG_yx - dG_xy) / 2``, and the number of pairs that entered. With
+    ``frac`` a pair apart is left out (the crack's opening is no strain of the cell; the weights stay
+    those of the intact cell)."""
     acc = 0.0
     rot = 0.0
+    n_in = 0
     e = np.uint64(e)
     uxi = kin[e, K_DUX]
     uyi = kin[e, K_DUY]
@@ -237,16 +242,23 @@ def _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, frac,
         wy = adj_t[k, 0] * ny + adj_t[k, 1] * nx
         acc += ux * wx + uy * wy
         rot += uy * wx - ux * wy
-    return acc, 0.5 * rot
+        n_in += 1
+    return acc, 0.5 * rot, n_in
 
 
 @njit(inline="always")
 def _open_cells(clist, kinv, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, dm, c, frac, status):
     """Cell c of ``clist``: adds its volumetric term to ``dm`` and slaves its rotation increment
     to its neighbourhood's (``kin[e, K_DTH]``, what the bond pass reads): a surface element's
-    own moment balance misses its open faces (:mod:`dem.surface`)."""
+    own moment balance misses its open faces (:mod:`dem.surface`). A cell left with fewer than two
+    pairs (a loose element, or one end of a loose pair: with fracture) has no gradient to fit: no
+    volumetric term, and its rotation goes on at its last rate (fitted to one pair with the intact
+    cell's weights, a spinning loose pair compressed itself and blew up, the friction pair at 7
+    wavelengths)."""
     e = clist[c]
-    acc, rot = _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, frac, status)
+    acc, rot, n_in = _vol_t(e, kin, adj_ptr, adj_nb, adj_b, adj_t, adj_o, dH, periodic, bf, frac, status)
+    if n_in < 2 and frac:
+        return
     dm[e] += acc
     kin[e, K_DTH] = rot * kinv[c]
 
@@ -600,20 +612,27 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
     ex = dx * rinv
     ey = dy * rinv
     dr = r - bst[b, BS_R]
+    phi = 1.0
     stt = status[b] if frac else LINKED
     unlinked = stt != LINKED
     if frac and unlinked:
         # an unlinked pair touches across its contact face, whose normal turns with the pair's
         # mean rotation, not with the line of centres (sliding along a flat face opens no gap):
         # the normal and the gap increment from the face normal
-        th = 0.5 * (ti + kin[j, K_DTH])
-        cx = brk[b, BR_NX] - th * brk[b, BR_NY]
-        cy = brk[b, BR_NY] + th * brk[b, BR_NX]
-        cn = 1.0 / math.sqrt(cx * cx + cy * cy)
-        ex = cx * cn
-        ey = cy * cn
-        brk[b, BR_NX] = ex
-        brk[b, BR_NY] = ey
+        wv = brk[b, BR_WINV]
+        if wv > 0.0:  # dem.contact_shape = "cells": the square cells do not turn (a loose element's spin
+            ex = brk[b, BR_NX]  # turned the face of a pair far apart onto it, which then touched with
+            ey = brk[b, BR_NY]  # the history of its gap along a turning normal), and the faces overlap
+            phi = max(1.0 - abs(ex * dy - ey * dx) * wv, 0.0)  # over 1 - |offset along the face| / width
+        else:
+            th = 0.5 * (ti + kin[j, K_DTH])
+            cx = brk[b, BR_NX] - th * brk[b, BR_NY]
+            cy = brk[b, BR_NY] + th * brk[b, BR_NX]
+            cn = 1.0 / math.sqrt(cx * cx + cy * cy)
+            ex = cx * cn
+            ey = cy * cn
+            brk[b, BR_NX] = ex
+            brk[b, BR_NY] = ey
         dr = ex * ux + ey * uy
     # relative shear displacement with both rotations removed
     ds = -ey * ux + ex * uy - ti * bcon[b, BC_QI] - kin[j, K_DTH] * bcon[b, BC_QJ]
@@ -626,7 +645,7 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
     bst[b, BS_SIG] = s_new
     if not frac:
         bst[b, BS_TAU] = t_new
-    st = bcon[b, BC_ST]
+    st = bcon[b, BC_ST] * phi
     work = 0.0
     nd = 0
     if frac:
@@ -638,18 +657,20 @@ def _pair(b, j, ie, kin, sh, bcon, H, dH, shear_scale, periodic, track_work, dm,
                 work = st * 0.5 * (min(s_old, 0.0) + min(s_new, 0.0)) * dr
             else:
                 work = st * (0.5 * (s_old + s_new) * dr + 0.5 * (t_old + t_new) * ds)
-        s_new, t_new, nd = _contact(b, stt, sr, i, j, bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, s_new, t_new, a,
+        s_in = s_new if phi > 0.0 else 0.0  # (faces that no longer overlap: apart, the history kept in bst)
+        s_new, t_new, nd = _contact(b, stt, sr, i, j, bcon[b, BC_QI], bcon[b, BC_QJ], ex, ey, s_in, t_new, a,
                                     shear_scale * a, st, status, fid, fstr, ftab, brk, tnow, dr, t_old, defer, rinv)
         bst[b, BS_TAU] = t_new
         if unlinked:
             if track_work:
                 work += st * 0.5 * (t_old + t_new) * ds
             if status[b] == LINKED:  # (bonded this step, scene.bonding: the new bond starts from the
-                if ftab[fid[b], FT_BSTART] > 0.5:  # contact's stresses, or from none)
-                    bst[b, BS_SIG] = 0.0
-                    bst[b, BS_TAU] = 0.0
+                if ftab[fid[b], FT_BSTART] > 0.5:  # contact's stresses, or from none; a new bond acts on
+                    bst[b, BS_SIG] = 0.0             # its whole face: the contact's force over the shared
+                    bst[b, BS_TAU] = 0.0             # part, phi, carried on to it, dem.contact_shape)
                 else:
-                    bst[b, BS_SIG] = s_new
+                    bst[b, BS_SIG] = s_new * phi
+                    bst[b, BS_TAU] = t_new * phi
     elif track_work:
         work = st * (0.5 * (s_old + s_new) * dr + 0.5 * (t_old + t_new) * ds)
     bfx = st * (s_new * ex - t_new * ey)
@@ -778,17 +799,34 @@ def contacts(kin, ct, shear_scale, track_work):
             j = pair[c, 1]
             dx = kin[j, K_X] - kin[i, K_X]
             dy = kin[j, K_Y] - kin[i, K_Y]
-            r = math.sqrt(dx * dx + dy * dy)
-            gap = r - con[c, 1]
+            f = row[c]
             code = cst[c, CS_CODE]
+            phi = 1.0
+            if ctab[f, CF_CELL] > 0.0:  # square cells (dem.contact_shape = "cells"): the axis of least overlap
+                px = con[c, 1] - abs(dx)
+                py = con[c, 1] - abs(dy)
+                if py <= px:
+                    gap = -py
+                    ex = 0.0
+                    ey = 1.0 if dy >= 0.0 else -1.0
+                    phi = min(px * con[c, 6], 1.0)
+                else:
+                    gap = -px
+                    ex = 1.0 if dx >= 0.0 else -1.0
+                    ey = 0.0
+                    phi = min(py * con[c, 6], 1.0)
+            else:
+                r = math.sqrt(dx * dx + dy * dy)
+                gap = r - con[c, 1]
+                ex = dx / r
+                ey = dy / r
             if gap >= 0.0:  # apart: nothing carried, the tangential history restarts
                 if code != CT_APART:
                     cst[c, CS_SIG] = 0.0
                     cst[c, CS_TAU] = 0.0
+                    cst[c, CS_PHI] = 0.0
                     cst[c, CS_CODE] = CT_APART
                 continue
-            ex = dx / r
-            ey = dy / r
             ux = kin[j, K_DUX] - kin[i, K_DUX]
             uy = kin[j, K_DUY] - kin[i, K_DUY]
             dr = ex * ux + ey * uy
@@ -796,8 +834,7 @@ def contacts(kin, ct, shear_scale, track_work):
             qj = con[c, 4]
             ds = -ey * ux + ex * uy - kin[i, K_DTH] * qi - kin[j, K_DTH] * qj
             a = con[c, 0]
-            St = con[c, 2]
-            f = row[c]
+            St = con[c, 2] * phi
             sig = a * gap
             sel = sig  # (the elastic stress: the work below, as the bonds count it, leaves the damping out)
             if ctab[f, CF_DAMP] > 0.0:  # damping of the normal motion (never tension)
@@ -827,6 +864,7 @@ def contacts(kin, ct, shear_scale, track_work):
                 work += St * (0.5 * (min(sel - a * dr, 0.0) + sel) * dr + 0.5 * (t_old + tc) * ds)
             cst[c, CS_SIG] = sig
             cst[c, CS_TAU] = tc
+            cst[c, CS_PHI] = phi
             cst[c, CS_CODE] = code
             fx = St * (sig * ex - tc * ey)  # (on i; on j the opposite)
             fy = St * (sig * ey + tc * ex)

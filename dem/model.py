@@ -123,6 +123,8 @@ class Model:
                               # contact damping / dt (set by the Simulation before each call), the friction
                               # law and its rate-and-state parameters: columns dem.state.FT_*]
     status0: np.ndarray = None  # (B,) int8 initial pair state (LINKED, or SEPARATED on unlinked interfaces)
+    face_winv: np.ndarray = None  # (B,) 1 / the width of each bond's face (1/m; dem.contact_shape = "cells":
+                                  # unlinked pairs touch over the overlap of their faces); None: "discs"
     topo: Topology = field(default=None, repr=False)     # the kernels' bundles (built in __post_init__)
     elem: Elements = field(default=None, repr=False)
     tables: Material = field(default=None, repr=False)   # (built by build_model: needs the scene)
@@ -341,4 +343,7 @@ def build_model(scene, packing: Packing, supported=None) -> Model:
                  c_(adj_o), c_(adj_t), surface, volumetric_amplification(surface, tg, V), periodic, L0, mats,
                  *(bond_tables(scene, packing, ids, mass, ainv, St) if phys.fracture else ()))
     model.tables = model.material_tables(scene.plastic)
+    if phys.fracture and dem.contact_shape == "cells":
+        S = packing.S.astype(float)
+        model.face_winv = np.where(S > 0.0, 1.0 / np.where(S > 0.0, S, 1.0), 0.0)
     return model

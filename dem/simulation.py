@@ -383,6 +383,10 @@ class Simulation:
         if self.contacts:
             sig = np.where(s.status != LINKED, np.minimum(sig, 0.0), sig)
         a, St = m.bcon[:, BC_A].astype(float), m.bcon[:, BC_ST].astype(float)
+        if self.contacts and m.face_winv is not None:  # (dem.contact_shape = "cells": the faces' overlap)
+            from .fracture import face_fraction
+
+            St = St * face_fraction(self)
         e = 0.5 * float(np.sum(St * (sig ** 2 / a + s.bst[:, 2] ** 2 / (m.shear_scale * a))))
         return e + (self.broad.energy() if self.broad is not None else 0.0)
 

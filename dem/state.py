@@ -47,7 +47,11 @@ LINKED, STICK, SLIP, SEPARATED = 0, 1, 2, 3
 # bonding (J), the criterion's value when it last bonded (|sigma| Pa, |eps|, or the work J/m^2)
 BR_T, BR_MODE, BR_VAL, BR_E, BR_FRIC, BR_SLIP, BR_NX, BR_NY, BR_DAMP, BR_THETA = range(10)
 BR_EPS, BR_WB, BR_TB, BR_NB, BR_EB, BR_BVAL = range(10, 16)
-BR_COLS = 16
+# then 1 / the width of the pair's contact face (1/m; dem.contact_shape = "cells": an unlinked pair
+# touches over the overlap of its two faces, which sliding along the face shrinks; 0: a face of no
+# finite extent, "discs")
+BR_WINV = 16
+BR_COLS = 17
 # ftab[f] (dem.model.Model.ftab, one row per pair of materials, dem.fracture.bond_tables): the
 # criterion code and its four coefficients, mu_s, mu_k, contact damping / dt, then the friction
 # law (scene.fracture.FRICTION_*: 0 Coulomb, 1 rate-and-state aging, 2 slip law) and its a, b,
@@ -59,14 +63,17 @@ FT_BOND, FT_BTH, FT_BMIN, FT_BSTART = range(16, 20)
 FT_COLS = 20
 # cst[c] of a contact between elements never bonded (dem.contacts): the normal and tangential stress
 # it carried last step (Pa), its state (CT_APART, CT_STICK, CT_SLIP), its rate-and-state friction state
-# theta (s; from the friction's theta0 when the pair enters the list; unused by Coulomb friction)
-CS_SIG, CS_TAU, CS_CODE, CS_THETA = 0, 1, 2, 3
-CS_COLS = 4
+# theta (s; from the friction's theta0 when the pair enters the list; unused by Coulomb friction), and
+# the fraction of its face that touched last step (1 for discs; dem.contact_shape = "cells": the
+# overlap of the two cells' faces over the smaller face; 0 apart)
+CS_SIG, CS_TAU, CS_CODE, CS_THETA, CS_PHI = 0, 1, 2, 3, 4
+CS_COLS = 5
 # ctab[m_i * n_mat + m_j] (dem.contacts.friction_table): the contacts' friction per ordered pair of
 # materials: mu_s, mu_k, contact damping / dt (set per call), the friction law (scene.fracture.FRICTION_*)
 # and its a, b, Dc (m), V0 (m/s), mu0, 1 / dt (1/s, set per call), theta0 (s)
-CF_MUS, CF_MUK, CF_DAMP, CF_LAW, CF_A, CF_B, CF_DC, CF_V0, CF_MU0, CF_IDT, CF_TH0 = range(11)
-CF_COLS = 11
+# and the contact's shape (0 discs, 1 the square cells of dem.contact_shape = "cells")
+CF_MUS, CF_MUK, CF_DAMP, CF_LAW, CF_A, CF_B, CF_DC, CF_V0, CF_MU0, CF_IDT, CF_TH0, CF_CELL = range(12)
+CF_COLS = 12
 CT_APART, CT_STICK, CT_SLIP = 0, 1, 2
 # cacc: the contacts' friction and normal-damping dissipation (J), their accumulated slip (m), and the
 # largest travel of an element since the list was built (m, a bound: the sum of each step's largest
@@ -145,6 +152,8 @@ class State:
         if len(status):  # (pairs that start unlinked touch across the face normal to their bond)
             brk[:, BR_NX:BR_NY + 1] = bf[:, 0:2]
             brk[:, BR_THETA] = model.ftab[model.fid, FT_TH0]
+            if model.face_winv is not None:
+                brk[:, BR_WINV] = model.face_winv
         return cls(kin, z(n, 4), z(n, 4), z(n, 2), z(n), z(n), bst, bf, model.L0.copy(),
                    z(n), np.ones(n), z(n), z(n), z(n), z(3), status, brk)
 
@@ -218,7 +227,9 @@ class State:
                 kw[f.name] = val.copy() if val.ndim else val[()].item()
         cst = kw.get("cst")
         if cst is not None and cst.ndim == 2 and cst.shape[1] < CS_COLS:  # (before the friction state: such
-            kw["cst"] = np.hstack([cst, np.zeros((cst.shape[0], CS_COLS - cst.shape[1]))])  # scenes were Coulomb)
+            pad = np.zeros((cst.shape[0], CS_COLS - cst.shape[1]))      # scenes were Coulomb; before the face
+            pad[:, CS_PHI - cst.shape[1]] = 1.0                          # fraction: discs, a whole face)
+            kw["cst"] = np.hstack([cst, pad])
         brk = kw.get("brk")
         if brk is not None and brk.ndim == 2 and brk.shape[1] < BR_COLS:  # (written before a column was
             pad = np.zeros((brk.shape[0], BR_COLS - brk.shape[1]))        # added: zeros, never bonded)

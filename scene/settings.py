@@ -46,6 +46,8 @@ class DemSettings:
     contacts: str = "bonds"        # "bonds" (only pairs bonded at the start touch) | "all" (also pairs never
                                    # bonded: a broad phase, dem.contacts; fracture scenes) | "granular" ("all",
                                    # and every bond starts broken: a packing of loose grains)
+    contact_shape: str = "discs"   # "discs" | "cells" (square packings: unlinked pairs and the broad phase's
+                                   # contacts touch as the elements' square cells, dem.contacts; fracture scenes)
     skin: float = 0.3              # broad phase: the list's skin, fraction of the smallest element size
     shear_ratio: float = -1.0      # pair-wise only: ks/kn (< 0: from nu via the hex formula)
     dt: float = 0.0                # s; 0: automatic (dt_safety * critical step)
@@ -88,6 +90,7 @@ _RULES = {
     "surface": dict(choices={"bonded", "closed"}),
     "contact_damping": dict(lo=0.0, lo_open=False, hi=1.0, hi_open=False),
     "contacts": dict(choices={"bonds", "all", "granular"}),
+    "contact_shape": dict(choices={"discs", "cells"}),
     "skin": dict(lo=0.0, hi=2.0, hi_open=False),
     "shear_ratio": dict(),
     "dt": dict(lo=0.0, lo_open=False),

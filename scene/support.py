@@ -19,6 +19,11 @@ def unsupported(scene, solver: str) -> list[SceneError]:
         raise ValueError(f"solver must be one of {list(SOLVERS)}, got {solver!r}")
     out = []
     if solver == "fem":     # (a macro_strain outside a periodic cell is refused when the scene is read)
+        for k, bc in enumerate(scene.bcs):
+            if bc.kind == "velocity":
+                out.append(SceneError("a velocity drive is not supported by the FEM solver (it has no time); use "
+                                      "'displacement' with the loading programme, or run this scene with the DEM "
+                                      "(--solver dem)", f"bc[{k}].kind"))
         if scene.geometry.periodic:
             out.append(SceneError("a periodic cell is not supported by the FEM solver (it has no periodic "
                                   "boundary conditions or macroscopic strain); run this scene with the DEM "
@@ -31,6 +36,17 @@ def unsupported(scene, solver: str) -> list[SceneError]:
         if scene.geometry.periodic:
             out.append(SceneError(f"the broad phase of dem.contacts = {scene.dem.contacts!r} does not support a "
                                   "periodic cell yet; use dem.contacts = \"bonds\"", "dem.contacts"))
+    if solver == "dem" and scene.dem.contact_shape == "cells":
+        if not scene.physics.fracture:
+            out.append(SceneError("dem.contact_shape = \"cells\" shapes the contacts of unlinked pairs, which need "
+                                  "physics.fracture = true; use \"discs\" or switch fracture on", "dem.contact_shape"))
+        if scene.dem.packing != "square":
+            out.append(SceneError(f"dem.contact_shape = \"cells\" needs the square cells of dem.packing = \"square\", "
+                                  f"got packing {scene.dem.packing!r}; use contact_shape = \"discs\"",
+                                  "dem.contact_shape"))
+        if scene.geometry.periodic:
+            out.append(SceneError("dem.contact_shape = \"cells\" does not support a periodic cell yet; use "
+                                  "\"discs\"", "dem.contact_shape"))
     return out
 
 

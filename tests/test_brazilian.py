@@ -56,7 +56,7 @@ def test_a_dem_with_a_wrong_strength_fails_the_case():
 
 
 @pytest.mark.parametrize("module", ["cases", "cases_plastic", "cases_fracture", "cases_brazilian", "cases_energy",
-                                    "cases_friction", "cases_bonding"])
+                                    "cases_friction", "cases_bonding", "cases_friction_pair"])
 def test_each_case_module_imports_first(module):
     """Any case module imported first, then :mod:`benchmarks.cases`: every case registered once
     (no import circle; cases_brazilian read cases_fracture's names at import time, which failed
@@ -67,4 +67,4 @@ def test_each_case_module_imports_first(module):
     code = f"import benchmarks.{module}, benchmarks.cases; from benchmarks.registry import CASES; print(len(CASES))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert int(out.stdout.split()[-1]) == 19
+    assert int(out.stdout.split()[-1]) == 20

@@ -73,9 +73,19 @@ def check_lame(sc, s):
     assert abs(s["reactions"]["end"][0]) == pytest.approx(p * a * sc.physics.thickness, rel=0.03)
 
 
-SMOKE = {"lame": 0.1, "kirsch": 0.1, "inclusion": 0.1, "uniaxial": 0.05, "periodic": 0.02}
+def check_friction_pair(sc, s):
+    # the block slides at mu: the drive's reaction over the applied normal force (sigma_n x the top's
+    # length); the base's support takes the same tangential force back
+    ty = next(bc.values["ty"] for bc in sc.bcs if bc.kind == "traction")
+    mu = sc.interfaces[0].friction.mu_kinetic
+    n = -ty * 0.047 * sc.physics.thickness
+    assert s["reactions"]["top"][0] == pytest.approx(mu * n, rel=0.01)
+    assert s["reactions"]["bottom"][0] == pytest.approx(-mu * n, rel=0.02)
+
+
+SMOKE = {"lame": 0.1, "kirsch": 0.1, "inclusion": 0.1, "uniaxial": 0.05, "periodic": 0.02, "friction_pair": 0.002}
 CHECKS = {"lame": check_lame, "kirsch": check_kirsch, "inclusion": check_inclusion, "uniaxial": check_uniaxial,
-          "periodic": check_periodic}
+          "periodic": check_periodic, "friction_pair": check_friction_pair}
 
 
 def test_every_example_is_covered():

@@ -11,7 +11,21 @@ from dem.contacts import CC_A, CC_R0, CC_ST, ContactList, Contacts, near_pairs
 from dem.fracture import energies
 from dem.model import BC_A, BC_ST
 from dem.simulation import Simulation
-from dem.state import BF_FX, BF_FY, BF_NX, BF_NY, BS_SIG, BS_TAU, CF_COLS, CS_SIG, CS_TAU, LINKED, SEPARATED, State
+from dem.state import (
+    BF_FX,
+    BF_FY,
+    BF_NX,
+    BF_NY,
+    BS_SIG,
+    BS_TAU,
+    CF_CELL,
+    CF_COLS,
+    CS_SIG,
+    CS_TAU,
+    LINKED,
+    SEPARATED,
+    State,
+)
 from scene import SceneError, scene_from_dict
 from scene.support import require
 
@@ -127,17 +141,28 @@ def test_cell_list_finds_exactly_the_brute_force_pairs(seed):
     assert len(got) > n  # (the case is not trivial)
 
 
-def contact_reference(kin, ct, ss):
-    """Numpy reference of kernels.contacts: (fc, cst, acc increments)."""
+def contact_reference(kin, ct, ss, cells=False):
+    """Numpy reference of kernels.contacts: (fc, cst, acc increments). ``cells``: square cells
+    (dem.contact_shape = "cells": the normal along the axis of least overlap, the face fraction the
+    overlap along the other axis over the smaller face), else discs."""
     i, j = ct.pair[:, 0], ct.pair[:, 1]
     d = kin[j, :2] - kin[i, :2]
-    r = np.linalg.norm(d, axis=1)
-    n = d / r[:, None]
-    gap = r - ct.con[:, CC_R0]
+    if cells:
+        p_ = ct.con[:, CC_R0, None] - np.abs(d)  # (overlaps along x and y)
+        ax = np.where(p_[:, 1] <= p_[:, 0], 1, 0)
+        n = np.zeros_like(d)
+        n[np.arange(len(d)), ax] = np.where(d[np.arange(len(d)), ax] >= 0.0, 1.0, -1.0)
+        gap = np.where(np.min(p_, axis=1) > 0.0, -p_[np.arange(len(d)), ax], 1.0)
+        phi = np.minimum(p_[np.arange(len(d)), 1 - ax] * ct.con[:, 6], 1.0)
+    else:
+        r = np.linalg.norm(d, axis=1)
+        n = d / r[:, None]
+        gap = r - ct.con[:, CC_R0]
+        phi = np.ones(len(d))
     u = kin[j, 2:4] - kin[i, 2:4]
     dr = np.sum(n * u, axis=1)
     ds = -n[:, 1] * u[:, 0] + n[:, 0] * u[:, 1] - kin[i, 4] * ct.con[:, 3] - kin[j, 4] * ct.con[:, 4]
-    a, St = ct.con[:, CC_A], ct.con[:, CC_ST]
+    a, St = ct.con[:, CC_A], ct.con[:, CC_ST] * np.where(gap < 0, phi, 0.0)
     tab = ct.ctab[ct.row]
     sig0 = a * gap
     sig = np.minimum(sig0 + tab[:, 2] * ct.con[:, 5] * dr, 0.0)
@@ -159,10 +184,11 @@ def contact_reference(kin, ct, ss):
         for k in range(3):
             np.add.at(fc[:, 3 + k], e, q * p[:, k])
     code = np.where(on, np.where(slip, 2.0, 1.0), 0.0)
-    return fc, np.column_stack([sig, tc, code]), damp
+    return fc, np.column_stack([sig, tc, code, np.where(on, phi, 0.0)]), damp
 
 
-def test_contact_pass_matches_numpy_reference():
+@pytest.mark.parametrize("cells", [False, True])
+def test_contact_pass_matches_numpy_reference(cells):
     rng = np.random.default_rng(3)
     n, m = 60, 150
     kin = np.zeros((n, 5))
@@ -174,20 +200,27 @@ def test_contact_pass_matches_numpy_reference():
     c = len(pair)
     r = np.linalg.norm(kin[pair[:, 1], :2] - kin[pair[:, 0], :2], axis=1)
     con = np.column_stack([rng.uniform(1e9, 2e9, c), r * rng.uniform(0.9, 1.1, c), rng.uniform(1e-3, 2e-3, c),
-                           0.5 * r, 0.5 * r, rng.uniform(1e3, 2e3, c)])
+                           0.5 * r, 0.5 * r, rng.uniform(1e3, 2e3, c), 1.0 / r])
+    if cells:  # (square cells of side ~ r: rotate the pairs' offsets so both overlaps are often positive)
+        con[:, CC_R0] = np.abs(kin[pair[:, 1], :2] - kin[pair[:, 0], :2]).max(axis=1) * rng.uniform(0.95, 1.3, c)
     cst = np.column_stack([np.zeros(c), rng.standard_normal(c) * 1e5, rng.integers(0, 3, c).astype(float),
-                           np.ones(c)])  # (the last column, theta, unused by Coulomb friction)
+                           np.ones(c), np.ones(c)])  # (theta, unused by Coulomb friction, and the face fraction)
     cst[cst[:, 2] == 0, 1] = 0.0  # (a pair apart carries no tangential history)
     ctab = np.zeros((2, CF_COLS))
     ctab[:, :3] = [[0.5, 0.4, 0.0], [0.3, 0.3, 200.0]]
+    ctab[:, CF_CELL] = float(cells)
     ct = Contacts(pair.astype(np.int64), rng.integers(0, 2, c).astype(np.int32), con, cst.copy(), ctab,
                   rng.standard_normal((n, 6)), np.zeros(4), 1.0)
-    fc_ref, cst_ref, damp = contact_reference(kin, ct, 0.8)
+    fc_ref, cst_ref, damp = contact_reference(kin, ct, 0.8, cells)
     K.contacts(kin, ct, 0.8, False)
     assert 0.2 * c < np.sum(cst_ref[:, 2] > 0) < c  # (some touch, some do not)
     assert np.allclose(ct.fc, fc_ref, rtol=1e-12, atol=1e-12 * np.abs(fc_ref).max())
-    assert np.allclose(ct.cst[:, :3], cst_ref, rtol=1e-12, atol=1e-12 * np.abs(cst_ref).max())
+    assert np.allclose(ct.cst[:, :3], cst_ref[:, :3], rtol=1e-12, atol=1e-12 * np.abs(cst_ref).max())
     assert np.all(ct.cst[:, 3] == 1.0)
+    on = cst_ref[:, 2] > 0
+    assert np.allclose(ct.cst[on, 4], cst_ref[on, 3], rtol=1e-12, atol=0.0)
+    if cells:  # (partial faces: the case is not trivial)
+        assert np.sum(cst_ref[on, 3] < 0.99) > 0.2 * on.sum()
     assert ct.acc[1] == pytest.approx(damp, rel=1e-12)
     assert np.allclose(ct.fc[:, :2].sum(axis=0), 0.0, atol=1e-12 * np.abs(ct.fc[:, :2]).max())  # (action = reaction)
 

@@ -136,7 +136,8 @@ def test_broad_phase_contact_follows_the_law(evolution):
     th0 = law.Dc / (0.1 * V)
     cst[0, CS_THETA] = th0
     ct = Contacts(np.array([[0, 1]], np.int64), np.zeros(1, np.int32),
-                  np.array([[a_n, R0, St, 0.5 * R0, 0.5 * R0, 0.0]]), cst, ctab, np.zeros((2, 6)), np.zeros(4), 1.0)
+                  np.array([[a_n, R0, St, 0.5 * R0, 0.5 * R0, 0.0, 1.0 / R0]]), cst, ctab, np.zeros((2, 6)),
+                  np.zeros(4), 1.0)
     kin[1, 2] = V * dt  # (j's displacement increment each step: ds = -ey ux + ex uy = -V dt)
     t_ref, th_ref = 0.0, th0
     n = int(round(30 * law.Dc / (V * dt)))

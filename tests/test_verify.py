@@ -25,7 +25,7 @@ def test_registry():
     assert list(C.CASES) == ["isotropy", "poisson-range", "lame", "kirsch", "inclusion", "plastic-hole",
                              "plastic-homogeneous", "nl1", "hill-cylinder", "plastic-inclusion", "pair-stress",
                              "strength-homogeneous", "no-tension", "friction-block", "hole-initiation", "brazilian",
-                             "energy-balance", "rate-state", "bonding"]
+                             "energy-balance", "rate-state", "bonding", "friction-pair"]
     assert C.CASES is registry.CASES
     for c in C.CASES.values():
         assert c.tolerances and c.description and set(c.expected_s) == {"tiny", "quick", "full"}
