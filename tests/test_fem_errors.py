@@ -87,9 +87,10 @@ def test_non_monotone_hardening_table_is_rejected():
 def test_unconstrained_and_unsupported_bcs():
     with pytest.raises(fem.FemError, match="constrains no displacement"):
         fem.solve(scene_from_dict(base(bc=[dict(part="right", kind="traction", tx=1e6)])))
-    with pytest.raises(fem.FemError, match="'velocity' is not supported"):
+    with pytest.raises(SceneError, match="velocity drive is not supported by the FEM") as e:  # (scene.support)
         fem.solve(scene_from_dict(base(bc=[dict(part="left", kind="fixed"),
                                             dict(part="right", kind="velocity", vx=1.0)])))
+    assert e.value.path == "bc[1].kind" and "\n" not in str(e.value)
 
 
 def test_load_beyond_limit_load_keeps_last_converged_increment(tmp_path):
