@@ -254,29 +254,36 @@ def summarise(r, tail=0.3) -> dict:
                 speed=float(r["speed"]), digest=r["digest"])
 
 
+def plot_series(axs, runs, lam, mu=None):
+    """Onto three axes, against the slip (in wavelengths ``lam``, m), per run (name -> the series of
+    :data:`SERIES`): the drive's and the contacts' mu (and mu), the contact length (fraction of the
+    block's length) and wear (detached elements). Shared by :func:`figure` and the report."""
+    for name, r in runs.items():
+        x = np.asarray(r["slip"]) / lam
+        axs[0].plot(x, r["mu_drive"], lw=0.8, label=f"{name}: drive")
+        axs[0].plot(x, r["mu_contacts"], lw=0.8, ls="--", label=f"{name}: contacts")
+        axs[1].plot(x, r["contact_length"], lw=0.8, label=name)
+        axs[2].plot(x, r["worn"], lw=0.8, label=name)
+    if mu is not None:
+        axs[0].axhline(mu, color="k", lw=0.5)
+    axs[0].set_ylabel("friction coefficient")
+    axs[1].set_ylabel("contact length / block length")
+    axs[2].set_ylabel("detached elements")
+    axs[2].set_xlabel("slip (asperity wavelengths)")
+    for a in axs:
+        a.legend(fontsize=7)
+
+
 def figure(runs, path):
-    """Against the slip (in wavelengths), per run: the drive's and the contacts' mu, the contact
-    length (fraction of the block's length) and wear (detached elements): one PNG (Agg)."""
+    """:func:`plot_series` of :func:`friction_pair_run` results (name -> run) as one PNG (Agg)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    for name, r in runs.items():
-        x = r["slip"] / r["p"]["lam"]
-        ax[0].plot(x, r["mu_drive"], lw=0.8, label=f"{name}: drive")
-        ax[0].plot(x, r["mu_contacts"], lw=0.8, ls="--", label=f"{name}: contacts")
-        ax[1].plot(x, r["contact_length"], lw=0.8, label=name)
-        ax[2].plot(x, r["worn"], lw=0.8, label=name)
-    mu = next(iter(runs.values()))["p"]["mu"]
-    ax[0].axhline(mu, color="k", lw=0.5)
-    ax[0].set_ylabel("friction coefficient")
-    ax[1].set_ylabel("contact length / block length")
-    ax[2].set_ylabel("detached elements")
-    ax[2].set_xlabel("slip (asperity wavelengths)")
-    for a in ax:
-        a.legend(fontsize=7)
+    first = next(iter(runs.values()))["p"]
+    plot_series(ax, runs, first["lam"], first["mu"])
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -288,23 +288,14 @@ def fig_friction_pair(a, c):
     """``friction-pair``: the drive's and the contacts' mu, the contact length and wear against the
     slip (wavelengths) for each surface; and the contact zone of the sine run at its end (pyvista
     off-screen, matplotlib where it is unavailable or DEMFEM_NO_PYVISTA is set)."""
+    from .friction_pair import SERIES, plot_series, render_zone
+
     plt = _plt()
     runs = [k[: -len("_slip")] for k in a if k.endswith("_slip")]
     fp = c.get("params", {}).get("FP", {})
     lam = fp.get("lam_d", 4.0) * fp.get("d", 0.002)
     fig, axs = plt.subplots(3, 1, figsize=(8.4, 7.6), sharex=True)
-    for r in runs:
-        x = a[f"{r}_slip"] / lam
-        axs[0].plot(x, a[f"{r}_mu_drive"], lw=0.8, label=f"{r}: drive")
-        axs[0].plot(x, a[f"{r}_mu_contacts"], lw=0.8, ls="--", label=f"{r}: contacts")
-        axs[1].plot(x, a[f"{r}_contact_length"], lw=0.8, label=r)
-        axs[2].plot(x, a[f"{r}_worn"], lw=0.8, label=r)
-    if "mu" in fp:
-        axs[0].axhline(fp["mu"], color="k", lw=0.5)
-    axs[0].set_ylabel("friction coefficient"), axs[1].set_ylabel("contact length / block")
-    axs[2].set_ylabel("detached elements"), axs[2].set_xlabel("slip (asperity wavelengths)")
-    for ax in axs:
-        ax.legend(fontsize=7)
+    plot_series(axs, {r: {k: a[f"{r}_{k}"] for k in SERIES} for r in runs}, lam, fp.get("mu"))
     out = [(f"{c['name']}.png", _png(fig), f"{c['name']}: friction, contact length and wear against the slip")]
     if "zone_x" in a:
         z = {k: a[k] for k in ("zone_x", "zone_v", "zone_seg", "zone_fn")}
@@ -313,8 +304,6 @@ def fig_friction_pair(a, c):
         img = None
         if not os.environ.get("DEMFEM_NO_PYVISTA"):
             try:
-                from .friction_pair import render_zone
-
                 img, how = render_zone(z), "pyvista (off-screen)"
             except Exception as e:  # (no GL: fall back)
                 how = f"matplotlib (pyvista unavailable: {type(e).__name__})"
