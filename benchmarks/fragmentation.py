@@ -130,7 +130,7 @@ def run_impact(d=0.002, v0=5.0, safety=0.8, mu=0.5, chunk=100):
     return dict(d=d, v0=v0, dt_safety=safety, mu=mu, n=sim.n, steps=n, dt=sim.dt, builds=sim.broad.builds,
                 wall_s=time.perf_counter() - wall0, breaks=int(np.sum(sim.state.brk[:, BR_T] >= 0)),
                 bonds=sim.packing.n_bonds, input_J=ke0, kinetic_J=sim.kinetic_energy, internal_work_J=sim.state.work,
-                residual=sim.energy_balance(ke0)["residual"] / ke0, worst_residual=worst, **{
+                residual=bal["residual"] / ke0, worst_residual=worst, **{
                     f"{k}_J": v for k, v in e.items() if k != "slip"},
                 rayleigh_m_s=cr, front_windows=len(speeds), front_max_m_s=float(speeds.max(initial=0.0)),
                 front_above_rayleigh=float(np.mean(speeds > cr)) if len(speeds) else 0.0,

@@ -94,8 +94,8 @@ def bonding_warnings(scene) -> list[str]:
     bond list only); a force threshold at or above the new bond's strength in uniaxial compression
     with ``start = "carry"`` (the new bond would break at once); the broad phase's contacts, which
     never bond."""
-    out = []
-    for path, bd, (mi, mj) in scene.bondings():
+    out, bondings = [], scene.bondings()
+    for path, bd, (mi, mj) in bondings:
         fr = scene.pair_fracture(mi, mj)
         if (fr is None and scene.pair_state(mi, mj) == "linked" and not scene.cracks
                 and scene.dem.contacts != "granular"):
@@ -107,7 +107,7 @@ def bonding_warnings(scene) -> list[str]:
                 out.append(f"{path}.sigma_bond: {bd.threshold:.6g} Pa is at or above the pairs' strength in "
                            f"uniaxial compression ({sc:.6g} Pa): a bond that starts from the contact's force "
                            "(start = \"carry\") breaks at once; lower sigma_bond or set start = \"stress-free\"")
-    if scene.bondings() and scene.dem.contacts != "bonds":
+    if bondings and scene.dem.contacts != "bonds":
         out.append(f"dem.contacts = {scene.dem.contacts!r}: only pairs of the bond list (neighbours in the "
                    "initial packing) bond again; the broad phase's contacts between elements never bonded do not")
     return out
