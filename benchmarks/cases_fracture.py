@@ -87,6 +87,8 @@ def _pair_stress(size):
     for kind in ("hex", "square"):
         big = tuple(100.0 * v for v in STATES["mixed"])
         metrics[f"{kind}.max_rel_diff_at_1e-4"] = pair_vs_element(relaxed_cell(kind, "strain", big, n_cells=n_cells))
+    metrics.update(bimaterial_pair_metrics(size))
+    phase(f"bimaterial interface: pair tensor vs the exact piecewise stresses {metrics['bimaterial.max_rel_diff']:.2e}")
     return dict(metrics=metrics, arrays={},
                 params=dict(E=E, nu=NU, n_cells=n_cells, states={k: list(v) for k, v in STATES.items()}),
                 notes=["the issue's 1e-9 is below what the model can give: the pair tensor and the element stress "
@@ -94,7 +96,39 @@ def _pair_stress(size):
                        "round-off of the bond constants (6e-8); see max_rel_diff_at_1e-4",
                        "random: the paper's pair law on a random packing is not affine-exact, so its pair "
                        "tensors differ from the element stresses; recorded, no tolerance",
+                       "bimaterial.*: a square of two materials (E 70 / 210 GPa, nu 0.3 / 0.2) across a straight "
+                       "interface on a lattice fitted to it (benchmarks/bimaterial.py; dem.surface = closed), the "
+                       "piecewise-affine field (continuous displacement and traction) prescribed on the surface at a "
+                       "strain of 3e-7: every bond across the interface is normal to it (bimaterial.min_cos) and its "
+                       "pair tensor (23) equals the exact one, y'y' and x'y' the continuous traction, x'x' and zz the "
+                       "lever rule of the two phases' stresses (bimaterial.max_rel_diff, relative to the largest "
+                       "stress), while the phases' tangential stress jumps (bimaterial.tt_jump_min: what a "
+                       "one-sided tensor would miss); on a lattice that ignores the interface it is 7-43 % off "
+                       "(tests/test_dem_fracture.py)",
                        "rows: " + "; ".join(f"{k}/{s}/{pl} {e:.1e}" for k, s, pl, e in rows)])
+
+
+#: the bimaterial runs of ``pair-stress`` per size: (packings, interfaces, loads), plane strain
+BIMAT_RUNS = {"tiny": (("square-fitted",), ("slanted",), ("uniaxial",)),
+              "quick": (("hex-fitted", "square-fitted"), ("horizontal", "slanted"), ("biaxial", "shear", "uniaxial")),
+              "full": (("hex-fitted", "square-fitted"), ("horizontal", "slanted"), ("biaxial", "shear", "uniaxial"))}
+
+
+def bimaterial_pair_metrics(size):
+    """``pair-stress``'s ``bimaterial.*`` metrics (:func:`benchmarks.bimaterial.interface_pair_tensor_error`
+    over the runs of :data:`BIMAT_RUNS`)."""
+    from .bimaterial import STRAIN, bimaterial_sim, interface_pair_tensor_error
+
+    out = []
+    packings, interfaces, loads = BIMAT_RUNS[size]
+    for packing in packings:
+        for interface in interfaces:
+            for load in loads:
+                out.append(interface_pair_tensor_error(bimaterial_sim(packing, "strain", interface, STRAIN[load])))
+    return {"bimaterial.max_rel_diff": max(r["max_rel_diff"] for r in out),
+            "bimaterial.min_cos": min(r["min_cos"] for r in out),
+            "bimaterial.tt_jump_min": min(r["tt_jump"] for r in out if r["tt_jump"] > 1e-9),  # (horizontal, shear: 0)
+            "bimaterial.bonds": float(sum(r["n_bonds"] for r in out))}
 
 
 # ----------------------------------------------------------------------------- strength-homogeneous
@@ -154,10 +188,17 @@ def _strength(size):
 
 STRENGTH_TOL = {f"{k}.{c}.{m}": ("<=", 0.01) for k in ("hex", "square") for c in CRITERIA
                 for m in ("max_err", "spread")}
-PAIR_TOL = {"hex.max_rel_diff": ("<=", PAIR_TOL_REL), "square.max_rel_diff": ("<=", PAIR_TOL_REL)}
+#: the bimaterial interface (``bimaterial.*``, strain 3e-7): measured at most 1.47e-6 (shear across the horizontal
+#: interface, square-fitted: the x'x' component; 2.8e-7 in the other loads), every bond normal to the interface,
+#: the phases' tangential stress jumping by 0.59-1.16 of the largest stress; gated at 2e-6 as issue 12's
+#: bimaterial patch test, the lattice and normals exact, and the jump at least 1/4 (the lever rule matters)
+PAIR_TOL = {"hex.max_rel_diff": ("<=", PAIR_TOL_REL), "square.max_rel_diff": ("<=", PAIR_TOL_REL),
+            "bimaterial.max_rel_diff": ("<=", 2e-6), "bimaterial.min_cos": (">=", 1.0 - 2.0 ** -30),
+            "bimaterial.tt_jump_min": (">=", 0.25)}
 
 register(Case("pair-stress", "pair stress tensor (23) against the element average stress in homogeneous periodic "
-              "states (tension, compression, shear, mixed; both plane states)", _pair_stress, PAIR_TOL,
+              "states (tension, compression, shear, mixed; both plane states), and across a bimaterial interface "
+              "against the exact piecewise stresses (continuous traction, lever rule)", _pair_stress, PAIR_TOL,
               dict(tiny=3, quick=6, full=20)))
 register(Case("strength-homogeneous", "macro stress at the first break against HMH, Drucker-Prager and "
               "Mohr-Coulomb closed forms, 4 load paths x 12 directions, periodic hex/square/random cells",
@@ -278,10 +319,13 @@ register(Case("no-tension", "two blocks across an unlinked interface pulled apar
 
 
 # ----------------------------------------------------------------------------- friction-block
-def incline_scene(theta_deg, mu_s=0.6, mu_k=0.4, g=9.81, W=0.08, H=0.04, d=0.004, contact_damping=0.0):
+def incline_scene(theta_deg, mu_s=0.6, mu_k=0.4, g=9.81, W=0.08, H=0.04, d=0.004, contact_damping=0.0,
+                  contact_shape="discs"):
     """A block (the upper half of a W x H rectangle) on a base (the lower half, fixed at its
     bottom) across an unlinked interface with Coulomb friction (mu_s, mu_k), under gravity
-    tilted by ``theta_deg``: g (sin theta, -cos theta) in the incline's frame. No damping."""
+    tilted by ``theta_deg``: g (sin theta, -cos theta) in the incline's frame. No damping.
+    ``contact_shape``: ``dem.contact_shape`` ("cells": the faces of finite extent that do not turn,
+    which a block sliding past the lattice spacing needs)."""
     from scene.scene import scene_from_dict
 
     th = math.radians(theta_deg)
@@ -298,11 +342,11 @@ def incline_scene(theta_deg, mu_s=0.6, mu_k=0.4, g=9.81, W=0.08, H=0.04, d=0.004
         "bc": [{"part": "bottom", "kind": "fixed"}],
         "loading": {"programme": [["hold", 1.0]]},
         "dem": {"packing": "square", "spacing": d, "damping": "none", "settle": False,
-                "contact_damping": contact_damping},
+                "contact_damping": contact_damping, "contact_shape": contact_shape},
     })
 
 
-def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, dt_factor=1.0, **kw):
+def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, dt_factor=1.0, v0=0.0, **kw):
     """Run :func:`incline_scene`: first the block settles on the base under the normal part of
     gravity alone (local damping 0.7, to an unbalanced-force ratio of 1e-6); then, undamped, the
     tangential part is ramped in over ``ramp`` s (a sudden load would overshoot twice its static
@@ -315,10 +359,23 @@ def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, dt_factor=1.0, **kw)
     never), and per sample the spread (standard deviation) of sigma_yy over the block's interface
     row (``syy_spread``, Pa) against the weight's mean pressure on it (``preload``, Pa).
     ``dt_factor`` scales the time step (``chunk`` scales by its inverse, so the samples keep their
-    times)."""
+    times).
+
+    ``v0`` > 0 launches the block: after settling, every block element gets the velocity ``v0``
+    (m/s) down the incline, so the interface slips from the start and the closed form is the
+    kinetic one, ``g (sin - mu_k cos)``, at any angle (negative: the block decelerates; it must
+    not stop within the run, ``v_end`` > 0). From rest (``v0`` = 0) the closed form is that
+    acceleration where tan theta > mu_s, else 0. ``friction_shortfall``: over the fit's samples, the
+    interface pairs' friction on the block short of mu_k times their normal force, relative to the
+    latter (``total``), and the parts of it from pairs that stick (``sticking``) and from pairs
+    whose friction points down the incline (``backward``: their local slip reversed). Also
+    returned: the block's centre-of-mass velocity at the end (``v_end``) and the root mean square
+    of its interface row's spin times the half spacing (``spin_speed``, m/s: the contact point's
+    speed from the elements' rotation, which reverses the local slip where it exceeds the
+    slide's)."""
     from dem.fracture import energies
     from dem.simulation import Simulation
-    from dem.state import SEPARATED
+    from dem.state import BF_FX, BF_FY, SEPARATED, STICK
 
     sc = incline_scene(theta_deg, **kw)
     sim = Simulation(sc)
@@ -333,16 +390,26 @@ def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, dt_factor=1.0, **kw)
     blk = sim.model.mat_id == sc.material_index("block")
     m = 1.0 / sim.model.inv_m[blk]
     x0 = (m * sim.state.x[blk, 0]).sum() / m.sum()
+    sim.state.vel[blk, 0] += v0
     bi, bj = sim.model.topo.bi, sim.model.topo.bj
     across = sim.model.mat_id[bi] != sim.model.mat_id[bj]
     row = np.where(blk[bi[across]], bi[across], bj[across])  # the block's interface row
+    on_blk = np.where(blk[bi[across]], 1.0, -1.0)  # (bf is the force on i)
     bx0, _, bx1, _ = sc.geometry.bbox
     preload = float(m.sum()) * abs(gy) / (bx1 - bx0)
+    mu_k = sc.interfaces[0].friction.mu_kinetic
     t0, fric0 = sim.state.t, energies(sim)["friction"]
     ts, xs, apart, t_apart, spread = [0.0], [0.0], 0, math.inf, [float(np.std(sim.state.s[row, 1]))]
+    short = np.zeros(4)  # over the fit's samples: the pairs' normal force, friction, sticking and backward shortfall
     while sim.state.t - t0 < ramp + t_end:
         sim.gravity = (gx * min(1.0, (sim.state.t - t0) / ramp) if ramp > 0 else gx, gy)
         sim.advance(chunk)
+        if sim.state.t - t0 >= ramp + 0.25 * t_end:
+            f_t = -on_blk * sim.state.bf[across, BF_FX]  # friction on the block (up the incline)
+            f_n = np.maximum(on_blk * sim.state.bf[across, BF_FY], 0.0)
+            back = f_t < 0.0
+            stuck = (sim.state.status[across] == STICK) & ~back
+            short += (f_n.sum(), f_t.sum(), (mu_k * f_n - f_t)[stuck].sum(), (mu_k * f_n - f_t)[back].sum())
         ts.append(sim.state.t - t0)
         xs.append((m * sim.state.x[blk, 0]).sum() / m.sum() - x0)
         spread.append(float(np.std(sim.state.s[row, 1])))
@@ -356,12 +423,18 @@ def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, dt_factor=1.0, **kw)
     fr = sc.interfaces[0].friction
     g = float(np.hypot(gx, gy))
     th = math.radians(theta_deg)
-    a_exact = g * (math.sin(th) - fr.mu_kinetic * math.cos(th)) if math.tan(th) > fr.mu_static else 0.0
+    a_exact = (g * (math.sin(th) - fr.mu_kinetic * math.cos(th)) if v0 > 0.0 or math.tan(th) > fr.mu_static
+               else 0.0)
     N = float(m.sum()) * g * math.cos(th)
-    return dict(t=ts, x=xs, a_fit=float(a_fit), a_exact=a_exact, sim=sim,
+    cap = float(mu_k * short[0]) if mu_k * short[0] > 0.0 else math.nan  # (frictionless: no shortfall to measure)
+    short = [float(v) for v in short]
+    v_end = float((m * sim.state.vel[blk, 0]).sum() / m.sum())
+    spin_speed = float(np.sqrt(np.mean((sim.state.vel[row, 2] * 0.5 * sim.packing.d[row]) ** 2)))
+    return dict(t=ts, x=xs, a_fit=float(a_fit), a_exact=a_exact, sim=sim, v0=v0, v_end=v_end, spin_speed=spin_speed,
                 friction=energies(sim)["friction"] - fric0, mu_N_slip=fr.mu_kinetic * N * float(xs[-1]),
                 free_slide=0.5 * g * math.sin(th) * t_end ** 2, settle_ratio=settle_ratio, apart=apart,
-                t_apart=t_apart, syy_spread=np.array(spread), preload=preload)
+                t_apart=t_apart, syy_spread=np.array(spread), preload=preload,
+                friction_shortfall=dict(total=1.0 - short[1] / cap, sticking=short[2] / cap, backward=short[3] / cap))
 
 
 #: the cyclic tangential loop of ``friction-block`` (:func:`friction_cycle_run`): mu_s = mu_k = mu;
@@ -546,12 +619,23 @@ def _friction_block(size):
     t0 = time.perf_counter()
     slide = incline_run(35.0)
     stick = incline_run(20.0)
+    launched = {th: incline_run(th, v0=LAUNCH["v0"], contact_shape="cells") for th in LAUNCH["theta"]}
     t_incline = time.perf_counter() - t0
     m = {"slide.accel_err": abs(slide["a_fit"] / slide["a_exact"] - 1.0),
          "slide.dissipation_err": abs(slide["friction"] / slide["mu_N_slip"] - 1.0),
+         "slide.spin_over_slide": slide["spin_speed"] / slide["v_end"],
+         **{f"slide.shortfall_{k}": v for k, v in slide["friction_shortfall"].items()},
          "stick.motion": abs(stick["x"][-1]) / stick["free_slide"],
          "slide.pairs_apart": float(slide["apart"]), "incline_wall_s": t_incline}
-    phase(f"slide acceleration error {m['slide.accel_err']:.2e}, stick motion {m['stick.motion']:.1e}")
+    for th, r in launched.items():
+        k = f"launch{th:g}"
+        m.update({f"{k}.accel_err": r["a_fit"] / r["a_exact"] - 1.0,
+                  f"{k}.dissipation_ratio": r["friction"] / r["mu_N_slip"],
+                  f"{k}.spin_over_slide": r["spin_speed"] / r["v_end"], f"{k}.pairs_apart": float(r["apart"]),
+                  f"{k}.shortfall_total": r["friction_shortfall"]["total"]})
+    errs = ", ".join(f"{m[f'launch{th:g}.accel_err']:+.2e}" for th in launched)
+    phase(f"launched block's acceleration error {errs} (35, 50 deg; from rest {m['slide.accel_err']:.2e}), "
+          f"stick motion {m['stick.motion']:.1e}")
     t0 = time.perf_counter()
     cyc = friction_cycle_run(cycles={"tiny": 1, "quick": 2, "full": 3}[size])
     m.update(friction_cycle_metrics(cyc))
@@ -559,16 +643,27 @@ def _friction_block(size):
     phase(f"loop area {m['cycle.loop_area_err']:+.2e} against 4 mu N (u0 - mu N / k_t), friction "
           f"{m['cycle.dissipation_err']:+.2e} against mu N slip")
     return dict(metrics=m, arrays=dict(t=slide["t"], x_slide=slide["x"], x_stick=stick["x"], cycle_t=cyc["t"],
-                                       cycle_u=cyc["u"], cycle_F=cyc["F"]),
+                                       cycle_u=cyc["u"], cycle_F=cyc["F"],
+                                       **{f"x_launch{th:g}": r["x"] for th, r in launched.items()}),
                 params=dict(mu_static=0.6, mu_kinetic=0.4, theta_slide=35.0, theta_stick=20.0, packing="square",
+                            launch=dict(LAUNCH, contact_shape="cells"),
                             cycle=dict(CYCLE, u0=cyc["u0"], N=cyc["N"], quarter_s=cyc["quarter"], surface="closed",
                                        damping="local 0.7", dt=cyc["sim"].dt)),
-                notes=["NOT MET: the sliding block (slide.*) chatters, its contacts separate and it slides too fast. "
-                       "Measured cause (benchmarks/incline_study.py): steady sliding of the undamped elastic block "
-                       "with Coulomb friction is unstable; the pairs come apart at the same time at dt, dt/2, dt/4 and "
-                       "at d = 8, 4, 2 mm, later at smaller mu, never without friction; the friction dissipation stays "
-                       "0.8 x mu_k N slip at every dt (the rest feeds the vibration), the acceleration's excess "
-                       "halves with dt (first order)",
+                notes=["launch35.*, launch50.*: the block launched down the incline at v0 = 0.1 m/s after settling "
+                       "(dem.contact_shape = cells), so every touching pair slips forward from the start: its "
+                       "acceleration against g (sin - mu_k cos) (gated, 1/128). It chatters too (its pairs are apart "
+                       "most of the time, *.pairs_apart: all of them at times), but the normal impulse is the weight's "
+                       "and each touching pair carries mu_k of it; the friction dissipates less than mu_k N times the "
+                       "block's slip (*.dissipation_ratio: the rest feeds the vibration, which grows)",
+                       "slide.* (recorded, not gated): the block from rest slides too fast. It slides slowly (mm/s) "
+                       "while its interface elements spin and vibrate (slide.spin_over_slide: the contact point's "
+                       "speed from the spin, rms, against the block's speed at the end), so pairs stick and slip "
+                       "backwards: their friction falls short of mu_k times their normal force "
+                       "(slide.shortfall_total, of which _sticking and _backward; launched: 0); the vibration grows "
+                       "because steady sliding of the "
+                       "undamped elastic block with Coulomb friction is unstable (benchmarks/incline_study.py: the "
+                       "pairs come apart at the same time at dt, dt/2, dt/4 and at d = 8, 4, 2 mm, later at smaller "
+                       "mu, never without friction)",
                        "stick.motion: the block's displacement over the run relative to a frictionless block's "
                        "(elastic deformation only when it sticks)",
                        "cycle.*: the block's top driven through +-u0 (u0 = 8 mu N / k, k a series estimate) under its "
@@ -591,7 +686,13 @@ def _friction_block(size):
                        "(cycle.dissipation_vs_area)"])
 
 
-#: the sliding metrics are recorded, not gated: steady sliding chatters (measured: acceleration 20 %
+#: the launched block of ``friction-block`` (:func:`incline_run` ``v0``): its speed (m/s) and the angles (deg)
+LAUNCH = dict(v0=0.1, theta=(35.0, 50.0))
+
+
+#: the launched block's acceleration is gated (measured: -0.13 % to +0.10 % at 35 and 50 degrees, over dt, dt/2,
+#: dt/4, d = 8, 4, 2 mm, v0 = 0.03, 0.1, 0.3 m/s and 2 or 10 ms, tests/test_dem_fracture.py).
+#: The sliding metrics from rest are recorded, not gated: steady sliding chatters (measured: acceleration 20 %
 #: high, friction dissipation 0.80 x mu_k N slip, the contacts apart part of the time: up to all 21;
 #: with dem.contact_damping 0.05 / 0.2 / 0.5 the acceleration 9.0 / 1.02 / 1.8 % high, still
 #: chattering; tests/test_dem_fracture.py holds them as a strict xfail; the cause, measured: the
@@ -599,6 +700,8 @@ def _friction_block(size):
 #: issue's 2 %, the friction's 1 %): measured -0.46 % (loop area), -0.08 % (friction against mu N slip),
 #: +3e-4 (friction against the loop area), k_t 8.0e10 N/m (the estimate 8.6e10), see the notes
 FRICTION_TOL = {"stick.motion": ("<=", 1e-3),
+                "launch35.accel_err": ("in", (-1 / 128, 1 / 128)),
+                "launch50.accel_err": ("in", (-1 / 128, 1 / 128)),
                 "cycle.loop_area_err": ("in", (-0.02, 0.02)),
                 "cycle.dissipation_err": ("in", (-0.01, 0.01)),
                 "cycle.dissipation_vs_area": ("in", (-0.01, 0.01)),
@@ -792,7 +895,7 @@ def hole_run(packing="hex", R_over_d=10, h=0.01, slow_transits=200.0, pre=0.5, p
     xb = bond_points(sim.packing)[k0]
     out["first_bond_in_layer"] = bool(np.isin(k0, fb))
     out["first_point"] = xb
-    out["first_point_fem_factor"] = float(initiation_factor(res, crit, xb[None]).factor)
+    out["first_point_fem_factor"] = float(ini_all.factors()[k0])   # (the FEM at bond k0's point, as evaluated)
     ang, flat = crack_axis(c["x"], c["y"])
     out.update(crack_angle=ang, crack_flatness=flat, n_broken=len(c["bond"]))
     # each crack (connected broken bonds, >= 3) on its own: the principal axis of all its bonds, of

@@ -1,5 +1,7 @@
 """Fracture (issue 13): the pair stress tensor (23) in homogeneous states, and the macro stress
 at the first break of a periodic cell against each criterion's closed form (acceptance 1, 2)."""
+import math
+
 import numpy as np
 import pytest
 
@@ -33,11 +35,60 @@ def test_pair_stress_difference_is_first_order_in_the_strain():
     assert 0.5e-4 < e <= 2.2e-4
 
 
+def test_pair_stress_difference_has_a_floor_far_above_1e_9():
+    """Why the issue's 1e-9 is out of reach (benchmarks/pair_stress_scan.py): over the strain
+    amplitude the difference falls as the strain to about 1e-7 (hex, mixed: 9.6e-6 at 1e-5,
+    9.5e-8 to 1.0e-7 at 1e-7), then rises with the round-off of the incremental bond lengths
+    (4.6e-4 at 1e-9). Asserted: the V (both ends at least 10 x its bottom) and a bottom above 1e-8."""
+    from benchmarks.pair_stress_scan import scan
+
+    hi, mid, lo = scan("hex", "mixed", (1e-5, 1e-7, 1e-9))
+    assert mid > 1e-8
+    assert hi > 10 * mid and lo > 10 * mid
+
+
 def test_pair_stress_check_fails_on_broken_input():
     """One element's stress perturbed by 1 %: the comparison sees it (the check can fail)."""
     sim = relaxed_cell("hex", "strain", STATES["mixed"])
     sim.state.s[0, 0] *= 1.01
     assert pair_vs_element(sim) > 1e-4  # (relative to the largest component; the ceiling is 2.3e-6)
+
+
+#: the pair tensor (23) of the bonds across a bimaterial interface against the exact piecewise stresses, at a strain
+#: of 3e-7 (measured, hex-fitted and square-fitted, both interfaces and plane states: uniaxial and biaxial
+#: 4.1e-8 to 2.8e-7, shear 2.7e-7 to 1.47e-6)
+PAIR_BIMAT_TOL = {"uniaxial": 5e-7, "biaxial": 5e-7, "shear": 2e-6}
+
+
+@pytest.mark.parametrize("plane", ["strain", "stress"])
+@pytest.mark.parametrize("load", ["biaxial", "shear", "uniaxial"])
+@pytest.mark.parametrize("interface", ["horizontal", "slanted"])
+@pytest.mark.parametrize("packing", ["hex-fitted", "square-fitted"])
+def test_pair_tensor_across_a_bimaterial_interface(packing, interface, load, plane):
+    """Acceptance 1 (bimaterial): two materials (E 70 / 210 GPa, nu 0.3 / 0.2) across a straight
+    interface on a lattice fitted to it, the piecewise-affine field prescribed on the surface
+    (benchmarks/bimaterial.py). Every bond across the interface is normal to it, and its pair
+    tensor (23) is continuous as (23) says: y'y' and x'y' equal the exact traction, which both
+    phases share, and x'x', zz the lever rule of the two phases' exact stresses, within
+    ``PAIR_BIMAT_TOL``, while those jump between the phases (except the horizontal interface in
+    shear, where t.s.t is 0 on both sides)."""
+    from benchmarks.bimaterial import STRAIN, bimaterial_sim, interface_pair_tensor_error
+
+    r = interface_pair_tensor_error(bimaterial_sim(packing, plane, interface, STRAIN[load]))
+    assert r["n_bonds"] >= 10 and r["min_cos"] >= 1.0 - 1e-9
+    assert r["max_rel_diff"] <= PAIR_BIMAT_TOL[load], r["per_component"]
+    if not (interface == "horizontal" and load == "shear"):
+        assert r["tt_jump"] >= 0.5
+
+
+def test_pair_tensor_check_fails_off_a_fitted_interface():
+    """The check can fail: on a hex lattice that ignores the interface the bonds across it lie at
+    30 degrees to its normal and their cells straddle it; the pair tensors are 7 % (uniaxial) off
+    the exact ones (measured 7.1 %; shear 43 %)."""
+    from benchmarks.bimaterial import STRAIN, bimaterial_sim, interface_pair_tensor_error
+
+    r = interface_pair_tensor_error(bimaterial_sim("hex", "strain", "horizontal", STRAIN["uniaxial"]))
+    assert r["max_rel_diff"] > 0.02 and r["min_cos"] < 0.9
 
 
 @pytest.mark.parametrize("kind", ["hex", "square"])
@@ -152,19 +203,48 @@ def slid():
     return incline_run(35.0)
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the undamped elastic block with Coulomb friction is unstable "
-                   "while it slides: the interface row's sigma_yy spread grows past the weight's pressure and the "
-                   "pairs come apart (all 21 at times), at the same time at dt, dt/2, dt/4 and at d = 8, 4, 2 mm, "
-                   "later at smaller mu, never without friction (benchmarks/incline_study.py, "
-                   "tests/test_incline_study.py); the friction dissipation is 0.80 x mu_k N slip (the rest feeds "
-                   "the vibration, at every dt); the acceleration is 21 % above g (sin - mu_k cos), an excess that "
-                   "halves with dt (first order: mu 0.4 +14.1 / +7.4 / +3.5 %)")
+@pytest.mark.xfail(strict=True, reason="measured: the block from rest slides 27 % too fast (cells: 45 %): it "
+                   "slides slowly (6 mm/s at the end) while its interface elements spin (the contact point's speed "
+                   "from the spin about half the block's), so pairs stick and slip backwards and carry less than "
+                   "mu_k N; the vibration grows because steady sliding of the undamped elastic block with Coulomb "
+                   "friction is unstable (onset the same at dt, dt/2, dt/4 and d = 8, 4, 2 mm, never without "
+                   "friction; the excess does not vanish with dt: +12.3 / +6.0 / +2.7 / +3.7 / +4.5 % at dt / 1 .. "
+                   "16, mu 0.4; benchmarks/incline_study.py, tests/test_incline_study.py). Launched, the block "
+                   "slides at the closed form (test_launched_block_slides_at_the_closed_form_acceleration)")
 def test_block_on_an_incline_slides_at_the_closed_form_acceleration(slid):
     """Acceptance 5 (slide): tan(35 deg) > mu_s: a = g (sin - mu_k cos) within 1 %, the friction
     dissipation mu_k N times the slip within 1 %."""
     r = slid
     assert abs(r["a_fit"] / r["a_exact"] - 1.0) <= 0.01
     assert abs(r["friction"] / r["mu_N_slip"] - 1.0) <= 0.01
+
+
+@pytest.fixture(scope="module")
+def launched():
+    """The block launched down the incline at 0.1 m/s (dem.contact_shape = cells), at 35 degrees
+    (dt and dt / 2) and 50 degrees: about 2 s in all."""
+    from benchmarks.cases_fracture import incline_run
+
+    return {(th, f): incline_run(th, v0=0.1, contact_shape="cells", dt_factor=f)
+            for th, f in ((35.0, 1.0), (35.0, 0.5), (50.0, 1.0))}
+
+
+@pytest.mark.parametrize("key", [(35.0, 1.0), (35.0, 0.5), (50.0, 1.0)], ids=["35deg", "35deg-dt2", "50deg"])
+def test_launched_block_slides_at_the_closed_form_acceleration(launched, key):
+    """Acceptance 5 (slide): tan theta > mu_s; the block launched at v0 = 0.1 m/s slips at every
+    touching pair from the start: a = g (sin - mu_k cos) within 1/128, two-sided (measured
+    +0.09 / -0.13 / +0.00 %), although it chatters (all 21 pairs apart at times: the normal
+    impulse is the weight's, and each touching pair carries mu_k of its share). It stays
+    launched (v > v0) and its spin is small against its speed. The check can fail: the same run
+    against mu_k 5 % higher is off by more than 1/128."""
+    r = launched[key]
+    th = math.radians(key[0])
+    assert r["a_exact"] == pytest.approx(9.81 * (math.sin(th) - 0.4 * math.cos(th)), rel=1e-12)
+    assert abs(r["a_fit"] / r["a_exact"] - 1.0) <= 1 / 128
+    assert r["v_end"] > 0.1 and r["spin_speed"] < 0.1 * r["v_end"]
+    assert r["apart"] > 0  # (it chatters: the closed form holds through it)
+    wrong = 9.81 * (math.sin(th) - 0.42 * math.cos(th))
+    assert abs(r["a_fit"] / wrong - 1.0) > 1 / 128
 
 
 def test_sliding_block_energy_balance(slid):

@@ -10,6 +10,7 @@ with Hooke's law; the strain is small (3e-7) so that the geometric nonlinearity 
 import numpy as np
 import pytest
 
+from benchmarks.bimaterial import INTERFACES, bimaterial_sim
 from dem.boundary import P_DISPLACEMENT, BoundaryData
 from dem.simulation import Simulation
 from scene import scene_from_dict
@@ -133,11 +134,6 @@ def test_own_material_fit_next_to_an_inclusion(contrast):
 
 
 # ----------------------------------------------------------------------------- two materials
-#: the second material of the bimaterial patch test (the first is E_MOD, NU)
-E2_MOD, NU2 = 210e9, 0.2
-#: straight interfaces across the 0.2 m square: (y at x = 0, y at x = 0.2), horizontal and slanted
-#: (meeting the sides at 68 degrees)
-INTERFACES = {"horizontal": (0.1, 0.1), "slanted": (0.06, 0.14)}
 #: measured at a strain of 3e-7 (hex-fitted and square-fitted, both interfaces and plane states):
 #: uniaxial and biaxial 4.3e-7 to 1.4e-6 (the one-material patch tests: up to 9.6e-7); shear 1.6e-6 to
 #: 4.7e-6, at the surface elements: not the geometric nonlinearity (hex-fitted, horizontal, plane
@@ -146,69 +142,11 @@ INTERFACES = {"horizontal": (0.1, 0.1), "slanted": (0.06, 0.14)}
 BIMAT_TOL = {"uniaxial": 2e-6, "biaxial": 2e-6, "shear": 6e-6}
 
 
-def hooke2(H, E, nu, plane):
-    """Stress [xx, yy, xy, zz] of the displacement gradient H (2, 2) in a material (E, nu)."""
-    G = E / (2 * (1 + nu))
-    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
-    if plane == "stress":
-        lam = 2 * G * lam / (lam + 2 * G)
-    e = 0.5 * (H + H.T)
-    tr = e[0, 0] + e[1, 1]
-    return np.array([2 * G * e[0, 0] + lam * tr, 2 * G * e[1, 1] + lam * tr, 2 * G * e[0, 1],
-                     lam * tr if plane == "strain" else 0.0])
-
-
-def piecewise_gradients(E, n, plane):
-    """Gradients (H1, H2) of the piecewise-affine field across a straight interface of normal n:
-    H1 the symmetric strain E = (exx, eyy, exy) below, H2 = H1 + a (x) n above (the displacement
-    continuous), a such that the traction is continuous (sigma2 n = sigma1 n)."""
-    def tn(H, Em, nu):
-        s = hooke2(H, Em, nu, plane)
-        return np.array([s[0] * n[0] + s[2] * n[1], s[2] * n[0] + s[1] * n[1]])
-
-    H1 = np.array([[E[0], E[2]], [E[2], E[1]]])
-    A = np.column_stack([tn(np.outer(e, n), E2_MOD, NU2) for e in np.eye(2)])
-    a = np.linalg.solve(A, tn(H1, E_MOD, NU) - tn(H1, E2_MOD, NU2))
-    return H1, H1 + np.outer(a, n)
-
-
-def bimaterial_run(packing, plane, interface, E, side=0.2, d=0.02):
-    """The square with a second material above a straight interface (a region), every surface
-    element's translation prescribed on the piecewise-affine field of :func:`piecewise_gradients`;
-    returns (per-element error against the piecewise Hooke's law relative to the largest stress
-    component, surface mask, mask of the elements with a bond across the interface)."""
-    y0, y1 = INTERFACES[interface]
-    T = 10 * side / 6.2e3
-    mats = [dict(name="lower", rho=2700.0, E=E_MOD, nu=NU), dict(name="upper", rho=2700.0, E=E2_MOD, nu=NU2)]
-    reg = dict(name="upper", material="upper", kind="polygon",
-               vertices=[[0.0, y0], [side, y1], [side, side], [0.0, side]])
-    sc = scene_from_dict(dict(
-        scene=dict(name="bimaterial-patch"), physics=dict(plane=plane, thickness=1.0), materials=mats,
-        geometry=dict(kind="rectangle", x0=0.0, y0=0.0, x1=side, y1=side, material="lower"), regions=[reg],
-        bc=[dict(part="left", kind="displacement", ux=0.0)], loading=dict(programme=[["ramp", T, 1.0]]),
-        dem=dict(packing=packing, spacing=d, damping="local", damping_coefficient=0.7, settle=True,
-                 equilibrium_tol=1e-12, max_settle_time=40 * T, dispersion=0.2, seed=1, surface="closed")))
-    t = np.array([side, y1 - y0]) / np.hypot(side, y1 - y0)
-    n = np.array([-t[1], t[0]])
-    H1, H2 = piecewise_gradients(E, n, plane)
-    sim = Simulation(sc)
-    p = sim.packing
-    up = sim.model.mat_id == 1
-    assert np.array_equal(up, (p.x - [0.0, y0]) @ n > 0)
-    x0 = np.array([0.0, y0])
-    u = np.where(up[:, None], (p.x - x0) @ H2.T + x0 @ H1.T, p.x @ H1.T)
-    el = np.flatnonzero(p.surface())
-    fix = np.zeros(p.n, np.int8)
-    fix[el] = 3
-    sim.bc = BoundaryData(np.zeros((p.n, 2)), fix, np.concatenate([el, el]),
-                          np.repeat([0, 1], len(el)), np.concatenate([u[el, 0], u[el, 1]]),
-                          np.full(2 * len(el), P_DISPLACEMENT), {}, np.zeros(3), ())
-    sim.run()
-    ref = np.where(up[:, None], hooke2(H2, E2_MOD, NU2, plane), hooke2(H1, E_MOD, NU, plane))
-    cross = np.zeros(p.n, bool)
-    k = sim.model.mat_id[p.bi] != sim.model.mat_id[p.bj]
-    cross[p.bi[k]] = cross[p.bj[k]] = True
-    return np.abs(sim.stress() - ref).max(axis=1) / np.abs(ref).max(), p.surface(), cross
+def bimaterial_run(packing, plane, interface, E):
+    """(per-element error against the piecewise Hooke's law, surface mask, mask of the elements
+    with a bond across the interface) of :func:`benchmarks.bimaterial.bimaterial_sim`."""
+    r = bimaterial_sim(packing, plane, interface, E)
+    return r["err"], r["surface"], r["cross"]
 
 
 @pytest.mark.parametrize("plane", ["strain", "stress"])
