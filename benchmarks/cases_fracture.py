@@ -690,15 +690,17 @@ def _friction_block(size):
 LAUNCH = dict(v0=0.1, theta=(35.0, 50.0))
 
 
-#: the launched block's acceleration is gated (measured: -0.13 % to +0.10 % at 35 and 50 degrees, over dt, dt/2,
-#: dt/4, d = 8, 4, 2 mm, v0 = 0.03, 0.1, 0.3 m/s and 2 or 10 ms, tests/test_dem_fracture.py).
-#: The sliding metrics from rest are recorded, not gated: steady sliding chatters (measured: acceleration 20 %
-#: high, friction dissipation 0.80 x mu_k N slip, the contacts apart part of the time: up to all 21;
-#: with dem.contact_damping 0.05 / 0.2 / 0.5 the acceleration 9.0 / 1.02 / 1.8 % high, still
-#: chattering; tests/test_dem_fracture.py holds them as a strict xfail; the cause, measured: the
-#: undamped elastic problem with Coulomb friction is unstable, benchmarks/incline_study.py). The cyclic loop (the
-#: issue's 2 %, the friction's 1 %): measured -0.46 % (loop area), -0.08 % (friction against mu N slip),
-#: +3e-4 (friction against the loop area), k_t 8.0e10 N/m (the estimate 8.6e10), see the notes
+#: the launched block's acceleration is gated (measured: -0.13 % to +0.12 % at 35 degrees and +0.00 / +0.05 % at
+#: 50, over dt, dt/2, dt/4, d = 8, 4, 2 mm, v0 = 0.03, 0.1, 0.3 m/s and 2 or 10 ms: python -m
+#: benchmarks.incline_study --launched; tests/test_dem_fracture.py runs three of them).
+#: The sliding metrics from rest are recorded, not gated (measured: acceleration 27 % high, friction dissipation
+#: 0.77 x mu_k N slip, the pairs' friction 15 % short of mu_k times their normal force, 3.6 % from pairs that stick
+#: and 11.6 % from pairs that slip backwards, the contacts apart part of the time: up to all 21; not a time-step
+#: error: +12.3 / +6.0 / +2.7 / +3.7 / +4.5 % at dt / 1 .. 16 with mu 0.4; tests/test_dem_fracture.py holds it as
+#: a strict xfail; the chatter's cause, measured: the undamped elastic problem with Coulomb friction is unstable,
+#: benchmarks/incline_study.py). The cyclic loop (the issue's 2 %, the friction's 1 %): measured -0.47 % (loop
+#: area), -0.08 % (friction against mu N slip), +1.4e-4 (friction against the loop area), k_t 8.0e10 N/m (the
+#: estimate 8.6e10), see the notes
 FRICTION_TOL = {"stick.motion": ("<=", 1e-3),
                 "launch35.accel_err": ("in", (-1 / 128, 1 / 128)),
                 "launch50.accel_err": ("in", (-1 / 128, 1 / 128)),

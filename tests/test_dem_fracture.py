@@ -204,9 +204,10 @@ def slid():
 
 
 @pytest.mark.xfail(strict=True, reason="measured: the block from rest slides 27 % too fast (cells: 45 %): it "
-                   "slides slowly (6 mm/s at the end) while its interface elements spin (the contact point's speed "
-                   "from the spin about half the block's), so pairs stick and slip backwards and carry less than "
-                   "mu_k N; the vibration grows because steady sliding of the undamped elastic block with Coulomb "
+                   "slides slowly (5.6 mm/s at the end) while its interface elements spin (the contact point's "
+                   "speed from the spin, rms, 0.18 of the block's) and vibrate, so pairs stick and slip backwards: "
+                   "their friction is 15 % short of mu_k times their normal force; the vibration grows because "
+                   "steady sliding of the undamped elastic block with Coulomb "
                    "friction is unstable (onset the same at dt, dt/2, dt/4 and d = 8, 4, 2 mm, never without "
                    "friction; the excess does not vanish with dt: +12.3 / +6.0 / +2.7 / +3.7 / +4.5 % at dt / 1 .. "
                    "16, mu 0.4; benchmarks/incline_study.py, tests/test_incline_study.py). Launched, the block "
