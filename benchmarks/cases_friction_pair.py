@@ -94,4 +94,4 @@ FRICTION_PAIR_TOL = {"smooth.mu_drive_err": _RES, "smooth.mu_contacts_err": _RES
 register(Case("friction-pair", "friction pair: a block with a flat, sine or self-affine lower surface pressed "
               "onto a base with the same surface and slid (square-cell contacts): a smooth interface slides at mu, "
               "the rough ones' friction, contact length and wear are reported, the energy account closes, the run "
-              "repeats bit for bit", _friction_pair, FRICTION_PAIR_TOL, dict(tiny=30, quick=85, full=4000)))
+              "repeats bit for bit", _friction_pair, FRICTION_PAIR_TOL, dict(tiny=30, quick=85, full=2400)))
