@@ -397,19 +397,21 @@ def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, dt_factor=1.0, v0=0.
     on_blk = np.where(blk[bi[across]], 1.0, -1.0)  # (bf is the force on i)
     bx0, _, bx1, _ = sc.geometry.bbox
     preload = float(m.sum()) * abs(gy) / (bx1 - bx0)
-    mu_k = sc.interfaces[0].friction.mu_kinetic
+    fr = sc.interfaces[0].friction
+    t_fit = ramp + 0.25 * t_end  # (the fit's window starts here)
     t0, fric0 = sim.state.t, energies(sim)["friction"]
     ts, xs, apart, t_apart, spread = [0.0], [0.0], 0, math.inf, [float(np.std(sim.state.s[row, 1]))]
     short = np.zeros(4)  # over the fit's samples: the pairs' normal force, friction, sticking and backward shortfall
     while sim.state.t - t0 < ramp + t_end:
         sim.gravity = (gx * min(1.0, (sim.state.t - t0) / ramp) if ramp > 0 else gx, gy)
         sim.advance(chunk)
-        if sim.state.t - t0 >= ramp + 0.25 * t_end:
+        if sim.state.t - t0 >= t_fit:
             f_t = -on_blk * sim.state.bf[across, BF_FX]  # friction on the block (up the incline)
             f_n = np.maximum(on_blk * sim.state.bf[across, BF_FY], 0.0)
             back = f_t < 0.0
             stuck = (sim.state.status[across] == STICK) & ~back
-            short += (f_n.sum(), f_t.sum(), (mu_k * f_n - f_t)[stuck].sum(), (mu_k * f_n - f_t)[back].sum())
+            miss = fr.mu_kinetic * f_n - f_t
+            short += (f_n.sum(), f_t.sum(), miss[stuck].sum(), miss[back].sum())
         ts.append(sim.state.t - t0)
         xs.append((m * sim.state.x[blk, 0]).sum() / m.sum() - x0)
         spread.append(float(np.std(sim.state.s[row, 1])))
@@ -418,23 +420,22 @@ def incline_run(theta_deg, t_end=2e-3, ramp=2e-4, chunk=20, dt_factor=1.0, v0=0.
             t_apart = ts[-1]
         apart = max(apart, n_apart)
     ts, xs = np.array(ts), np.array(xs)
-    sel = ts >= ramp + 0.25 * t_end
+    sel = ts >= t_fit
     a_fit = 2.0 * np.polyfit(ts[sel], xs[sel], 2)[0]
-    fr = sc.interfaces[0].friction
     g = float(np.hypot(gx, gy))
     th = math.radians(theta_deg)
     a_exact = (g * (math.sin(th) - fr.mu_kinetic * math.cos(th)) if v0 > 0.0 or math.tan(th) > fr.mu_static
                else 0.0)
     N = float(m.sum()) * g * math.cos(th)
-    cap = float(mu_k * short[0]) if mu_k * short[0] > 0.0 else math.nan  # (frictionless: no shortfall to measure)
-    short = [float(v) for v in short]
+    cap = fr.mu_kinetic * float(short[0]) or math.nan  # (frictionless: no shortfall to measure)
     v_end = float((m * sim.state.vel[blk, 0]).sum() / m.sum())
     spin_speed = float(np.sqrt(np.mean((sim.state.vel[row, 2] * 0.5 * sim.packing.d[row]) ** 2)))
     return dict(t=ts, x=xs, a_fit=float(a_fit), a_exact=a_exact, sim=sim, v0=v0, v_end=v_end, spin_speed=spin_speed,
                 friction=energies(sim)["friction"] - fric0, mu_N_slip=fr.mu_kinetic * N * float(xs[-1]),
                 free_slide=0.5 * g * math.sin(th) * t_end ** 2, settle_ratio=settle_ratio, apart=apart,
                 t_apart=t_apart, syy_spread=np.array(spread), preload=preload,
-                friction_shortfall=dict(total=1.0 - short[1] / cap, sticking=short[2] / cap, backward=short[3] / cap))
+                friction_shortfall=dict(total=float(1.0 - short[1] / cap), sticking=float(short[2] / cap),
+                                        backward=float(short[3] / cap)))
 
 
 #: the cyclic tangential loop of ``friction-block`` (:func:`friction_cycle_run`): mu_s = mu_k = mu;
